@@ -1,0 +1,280 @@
+//! The one error type of basepose. Every variant carries the numbers that explain it, so a
+//! caller (or the Python and CLI layers) can print a message that names the argument.
+
+use thiserror::Error;
+
+/// Result alias used across the crate.
+pub type Result<T> = std::result::Result<T, Error>;
+
+/// Coarse families of [`Error`], used by the bindings to choose an exception class.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ErrorKind {
+    /// The caller's data are malformed: wrong sizes, NaN, out-of-range values.
+    InvalidInput,
+    /// Not enough points (or views) for the model.
+    TooFewPoints,
+    /// The data are well-formed but geometrically degenerate (collinear, rank-deficient,
+    /// unobservable, behind the camera).
+    Degenerate,
+    /// Something searched for was not found (a link, a hexagon in an image).
+    NotFound,
+    /// An iterative method did not converge.
+    Convergence,
+    /// A configuration (URDF, config file) could not be parsed or is inconsistent.
+    Config,
+}
+
+/// Everything that can go wrong in basepose.
+#[derive(Debug, Clone, Error, PartialEq)]
+#[non_exhaustive]
+pub enum Error {
+    /// Fewer points than the method needs.
+    #[error("too few points for {what}: need at least {need}, got {got}{hint}")]
+    TooFewPoints {
+        /// What was being estimated.
+        what: &'static str,
+        /// The minimum number of points.
+        need: usize,
+        /// How many were given.
+        got: usize,
+        /// Extra explanation (may be empty), starting with "; ".
+        hint: &'static str,
+    },
+    /// Two arrays that must have the same length do not.
+    #[error("length mismatch: {left} has {left_len} entries but {right} has {right_len}")]
+    LengthMismatch {
+        /// Name of the first argument.
+        left: &'static str,
+        /// Its length.
+        left_len: usize,
+        /// Name of the second argument.
+        right: &'static str,
+        /// Its length.
+        right_len: usize,
+    },
+    /// An array has the wrong shape.
+    #[error("{argument} has shape {got}, expected {expected}")]
+    BadShape {
+        /// Name of the argument.
+        argument: String,
+        /// The shape that was expected, e.g. "(N, 3)".
+        expected: String,
+        /// The shape that was given.
+        got: String,
+    },
+    /// A NaN or infinite value in an input.
+    #[error("{argument} has a non-finite value ({value}) at index {index}")]
+    NonFinite {
+        /// Name of the argument.
+        argument: &'static str,
+        /// Flat index (or point index) of the bad entry.
+        index: usize,
+        /// The value found.
+        value: f64,
+    },
+    /// A scalar argument outside its allowed range.
+    #[error("{argument} = {value} is invalid: {reason}")]
+    InvalidValue {
+        /// Name of the argument or field.
+        argument: &'static str,
+        /// The value given.
+        value: f64,
+        /// What is required.
+        reason: &'static str,
+    },
+    /// A choice argument (method, convention) with an unknown value.
+    #[error("{argument} = {value:?} is not one of {allowed}")]
+    UnknownChoice {
+        /// Name of the argument.
+        argument: &'static str,
+        /// The value given.
+        value: String,
+        /// The values that are accepted.
+        allowed: &'static str,
+    },
+    /// Two points of a set coincide (or nearly).
+    #[error("{argument}: points {i} and {j} coincide (distance {distance:.3e}, relative {relative:.3e})")]
+    DuplicatePoints {
+        /// Name of the argument.
+        argument: &'static str,
+        /// First index.
+        i: usize,
+        /// Second index.
+        j: usize,
+        /// Their distance.
+        distance: f64,
+        /// Distance relative to the size of the set.
+        relative: f64,
+    },
+    /// The model points lie (nearly) on a line.
+    #[error("{argument} are (nearly) collinear: second/first principal extent = {ratio:.3e} (need > {threshold:.1e})")]
+    Collinear {
+        /// Name of the argument.
+        argument: &'static str,
+        /// Ratio of the second to the first principal standard deviation.
+        ratio: f64,
+        /// The threshold below which the set counts as collinear.
+        threshold: f64,
+    },
+    /// A constraint matrix has a null space larger than the model allows.
+    #[error("rank-deficient constraint matrix in {what}: the smallest singular values are {smallest:.3e} and {next:.3e} (gap {gap:.3e}, need > {threshold:.1e}); the points do not determine the camera")]
+    RankDeficient {
+        /// Which system.
+        what: &'static str,
+        /// Smallest singular value (relative to the largest).
+        smallest: f64,
+        /// Second smallest singular value (relative to the largest).
+        next: f64,
+        /// next / largest: the figure compared with the threshold.
+        gap: f64,
+        /// The threshold.
+        threshold: f64,
+    },
+    /// The paper's r5-normalised form cannot be used because r5 ≈ 0.
+    #[error("the paper's r5-normalised solver is singular: |r5| = {r5:.3e} relative to the rotation scale (need > {threshold:.1e}); use method=\"homogeneous\"")]
+    PaperFormSingular {
+        /// |r5| relative to the row norm of W.
+        r5: f64,
+        /// The threshold.
+        threshold: f64,
+    },
+    /// The solution puts a point at or behind the camera.
+    #[error("not physical: point {index} is behind the camera (depth {depth:.3e} along the optical axis)")]
+    BehindCamera {
+        /// Index of the first offending point.
+        index: usize,
+        /// Its depth z_c.
+        depth: f64,
+    },
+    /// A recovered quantity is not physically meaningful (e.g. f ≤ 0).
+    #[error("degenerate solution in {what}: {reason}")]
+    Degenerate {
+        /// Which step.
+        what: &'static str,
+        /// Why.
+        reason: String,
+    },
+    /// A 4×4 or 3×3 matrix passed as a pose or rotation is not rigid.
+    #[error("{argument} is not a rigid transform: {reason}")]
+    NotRigid {
+        /// Name of the argument.
+        argument: &'static str,
+        /// What is wrong (with the number).
+        reason: String,
+    },
+    /// A named link does not exist in the robot description.
+    #[error("unknown link {name:?}; links: {available}")]
+    UnknownLink {
+        /// The name asked for.
+        name: String,
+        /// The links that exist, comma separated.
+        available: String,
+    },
+    /// The tip link is not below the base link.
+    #[error("link {tip:?} is not below {base:?} in the kinematic tree")]
+    NotBelow {
+        /// The base link.
+        base: String,
+        /// The tip link.
+        tip: String,
+    },
+    /// The joint vector has the wrong length.
+    #[error("joint vector has {got} values, the chain has {expected} moving joints")]
+    JointCount {
+        /// The chain's degrees of freedom.
+        expected: usize,
+        /// How many were given.
+        got: usize,
+    },
+    /// A joint value outside its limits.
+    #[error("joint {joint:?} = {value} is outside its limits [{lower}, {upper}]")]
+    JointLimit {
+        /// Joint name.
+        joint: String,
+        /// The value given.
+        value: f64,
+        /// Lower limit.
+        lower: f64,
+        /// Upper limit.
+        upper: f64,
+    },
+    /// A robot description or config could not be parsed.
+    #[error("{source_name}: {message}")]
+    Parse {
+        /// File name, or "<string>".
+        source_name: String,
+        /// What the parser said (with line where known).
+        message: String,
+    },
+    /// An iterative method did not converge.
+    #[error("{what} did not converge: {reason}")]
+    NotConverged {
+        /// Which method.
+        what: &'static str,
+        /// Why it stopped, with iteration count and cost.
+        reason: String,
+    },
+    /// Something searched for was not found (e.g. no hexagon in an image).
+    #[error("{what} not found: {reason}")]
+    NotFound {
+        /// What was searched for.
+        what: &'static str,
+        /// Details (best candidate score, ...).
+        reason: String,
+    },
+}
+
+impl Error {
+    /// The family of this error.
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            Error::TooFewPoints { .. } => ErrorKind::TooFewPoints,
+            Error::LengthMismatch { .. }
+            | Error::BadShape { .. }
+            | Error::NonFinite { .. }
+            | Error::InvalidValue { .. }
+            | Error::UnknownChoice { .. }
+            | Error::NotRigid { .. }
+            | Error::JointCount { .. }
+            | Error::JointLimit { .. } => ErrorKind::InvalidInput,
+            Error::DuplicatePoints { .. }
+            | Error::Collinear { .. }
+            | Error::RankDeficient { .. }
+            | Error::PaperFormSingular { .. }
+            | Error::BehindCamera { .. }
+            | Error::Degenerate { .. } => ErrorKind::Degenerate,
+            Error::UnknownLink { .. } | Error::NotFound { .. } => ErrorKind::NotFound,
+            Error::NotBelow { .. } | Error::Parse { .. } => ErrorKind::Config,
+            Error::NotConverged { .. } => ErrorKind::Convergence,
+        }
+    }
+}
+
+/// Checks that every value is finite; names the argument and the flat index otherwise.
+pub(crate) fn check_finite<'a>(
+    argument: &'static str,
+    values: impl IntoIterator<Item = &'a f64>,
+) -> Result<()> {
+    for (index, &value) in values.into_iter().enumerate() {
+        if !value.is_finite() {
+            return Err(Error::NonFinite {
+                argument,
+                index,
+                value,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Checks that a scalar is finite and strictly positive.
+pub(crate) fn check_positive(argument: &'static str, value: f64) -> Result<()> {
+    if !value.is_finite() || value <= 0.0 {
+        return Err(Error::InvalidValue {
+            argument,
+            value,
+            reason: "must be finite and > 0",
+        });
+    }
+    Ok(())
+}

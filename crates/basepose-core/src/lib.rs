@@ -1,0 +1,22 @@
+//! # basepose-core
+//!
+//! The maths of basepose: where the base of a mobile manipulator really is, from one image
+//! of a known target seen by a camera on the arm's hand (Lee, "Control of a Mobile Robot
+//! Supporting a Task Robot on the Top"; see `SPEC.md` of the project).
+//!
+//! Conventions: poses are `parent_from_child` ([`Pose`]); `ref_from_camera` is the paper's
+//! ^R H_C (rotation = camera axes in {R}, translation = camera centre in {R}). Pixels
+//! follow OpenCV: the centre of pixel (column c, row r) is at (c, r).
+#![deny(missing_docs)]
+
+pub mod camera;
+pub mod error;
+pub mod lines;
+pub mod pose;
+pub mod rotation;
+pub mod scene;
+
+pub use camera::{Distortion, Intrinsics, Sensor};
+pub use error::{Error, ErrorKind, Result};
+pub use lines::{solve_lines, CameraEstimate, LineMethod, LineOptions};
+pub use pose::Pose;

@@ -1,0 +1,908 @@
+//! The line-plane constraint solver (Liu, Huang & Faugeras 1990, as used by Lee; SPEC §3.1).
+//!
+//! For every pair of target points (i, j) the 3-D direction `n = (P_i − P_j)/‖P_i − P_j‖`
+//! and the image line `L = (A, B, C)` through the two measured points (sensor mm, still
+//! containing S) satisfy
+//!
+//! ```text
+//!     nᵀ W L = 0,    W = R · diag(S, 1, 1/f),
+//! ```
+//!
+//! with `A = Ȳ_j − Ȳ_i`, `B = X̄_i − X̄_j`, `C = X̄_j Ȳ_i − X̄_i Ȳ_j` (the paper's eq. 18-b
+//! has the sign of B wrong). The constraint is linear in the 9 entries of W (row
+//! `kron(n, L)` for W row-major); W is the right singular vector of the stacked matrix M
+//! for its smallest singular value. Its column norms give `S = ‖w1‖/‖w2‖`,
+//! `f = ‖w2‖/‖w3‖`; the rotation is `W diag(1/S, 1, f)/‖w2‖` projected onto SO(3); the
+//! translation follows by linear least squares (eqs. 26–29).
+//!
+//! Six points in general position are the minimum (five give a rank-7 M). Exactly planar
+//! targets leave the third row of W unobserved; they use the planar variant (SPEC §3.1),
+//! which solves the first two rows in the plane's frame and recovers `1/S²`, `f²` and the
+//! scale from the row orthonormality of R.
+//!
+//! This is a linear initialiser: with pixel noise it is far from the Cramér-Rao bound, and
+//! the refinement in `refine` takes it from here.
+
+use nalgebra::{DMatrix, Matrix3, SMatrix, SymmetricEigen, Vector2, Vector3};
+
+use crate::camera::{project_points, project_with_jacobian, Intrinsics, Sensor};
+use crate::error::{check_finite, Error, Result};
+use crate::pose::Pose;
+use crate::rotation::nearest_rotation;
+
+/// Minimum number of points for the line-plane solver (SPEC §3.1).
+pub const MIN_POINTS: usize = 6;
+
+/// Which linear form to solve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LineMethod {
+    /// The homogeneous 9-unknown SVD form (default). An exactly planar target (relief below
+    /// [`LineOptions::planar_threshold`]) is passed to the planar variant automatically.
+    #[default]
+    Homogeneous,
+    /// The paper's r5-normalised 8-unknown inhomogeneous form (eq. 23), for reproduction.
+    /// Fails when r5 ≈ 0.
+    Paper,
+    /// The planar variant, forced (the points are projected onto their best-fit plane).
+    Planar,
+}
+
+impl LineMethod {
+    /// The name used in configs and bindings.
+    pub fn name(&self) -> &'static str {
+        match self {
+            LineMethod::Homogeneous => "homogeneous",
+            LineMethod::Paper => "paper",
+            LineMethod::Planar => "planar",
+        }
+    }
+}
+
+impl std::str::FromStr for LineMethod {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "homogeneous" => Ok(LineMethod::Homogeneous),
+            "paper" => Ok(LineMethod::Paper),
+            "planar" => Ok(LineMethod::Planar),
+            other => Err(Error::UnknownChoice {
+                argument: "method",
+                value: other.to_string(),
+                allowed: "\"homogeneous\", \"paper\", \"planar\"",
+            }),
+        }
+    }
+}
+
+/// Options of [`solve_lines`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LineOptions {
+    /// The linear form.
+    pub method: LineMethod,
+    /// σ₈/σ₁ of M below this means the null space is more than one-dimensional.
+    pub rank_threshold: f64,
+    /// Relief (smallest / largest principal extent of the target) below which the target
+    /// counts as planar.
+    pub planar_threshold: f64,
+    /// Second / first principal extent below which the target counts as collinear.
+    pub collinear_threshold: f64,
+    /// |r5| below which the paper's form is refused.
+    pub paper_r5_threshold: f64,
+    /// Relative focal-length standard deviation per pixel of noise above which f and S
+    /// are flagged as poorly determined.
+    pub focal_flag_per_px: f64,
+}
+
+impl Default for LineOptions {
+    fn default() -> Self {
+        Self {
+            method: LineMethod::Homogeneous,
+            rank_threshold: 1e-10,
+            planar_threshold: 1e-7,
+            collinear_threshold: 1e-4,
+            paper_r5_threshold: 1e-3,
+            focal_flag_per_px: 0.1,
+        }
+    }
+}
+
+/// How well one image determines the intrinsics, from the Jacobian at the estimate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Observability {
+    /// Predicted relative standard deviation of f for 1 px of i.i.d. pixel noise
+    /// (multiply by σ in px); infinite when f is not observable.
+    pub focal_rel_std_per_px: f64,
+    /// Predicted standard deviation of S for 1 px of pixel noise.
+    pub scale_std_per_px: f64,
+    /// Condition number of the planar variant's 3×3 system for (1/S², f², λ²), when that
+    /// variant was used; it diverges at the critical configuration (a planar target tilted
+    /// about an image axis only).
+    pub planar_condition: Option<f64>,
+    /// True when f and S are poorly determined from this view (the figures above exceed
+    /// [`LineOptions::focal_flag_per_px`], or the planar system is near-singular): the
+    /// numbers are then not to be trusted without known intrinsics or more views.
+    pub poorly_determined: bool,
+}
+
+/// A camera estimate: intrinsics, pose and how good they are.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CameraEstimate {
+    /// Focal length, scale factor and distortion.
+    pub intrinsics: Intrinsics,
+    /// The camera pose `ref_from_camera` (^R H_C).
+    pub ref_from_camera: Pose,
+    /// Root-mean-square reprojection distance in pixels (over points, Euclidean).
+    pub rms_px: f64,
+    /// Singular values of the (normalised) constraint matrix, descending.
+    pub singular_values: Vec<f64>,
+    /// The form that produced the estimate (Homogeneous may report Planar when it fell
+    /// back to the planar variant).
+    pub method: LineMethod,
+    /// Observability of f and S.
+    pub observability: Observability,
+    /// Covariance of (f, S, δθx, δθy, δθz, Tx, Ty, Tz); `None` for the linear solver.
+    pub covariance: Option<SMatrix<f64, 8, 8>>,
+}
+
+impl CameraEstimate {
+    /// Focal length in mm.
+    pub fn focal_mm(&self) -> f64 {
+        self.intrinsics.focal_mm
+    }
+    /// Horizontal scale factor.
+    pub fn scale(&self) -> f64 {
+        self.intrinsics.scale
+    }
+    /// The camera centre in {R}.
+    pub fn camera_centre(&self) -> Vector3<f64> {
+        self.ref_from_camera.translation
+    }
+}
+
+/// Principal extents (square roots of the covariance eigenvalues, descending) and axes of
+/// a point set.
+pub(crate) fn principal_axes(points: &[Vector3<f64>]) -> (Vector3<f64>, [f64; 3], Matrix3<f64>) {
+    let n = points.len().max(1) as f64;
+    let c = points.iter().sum::<Vector3<f64>>() / n;
+    let mut cov = Matrix3::zeros();
+    for p in points {
+        let d = p - c;
+        cov += d * d.transpose();
+    }
+    cov /= n;
+    let eig = SymmetricEigen::new(cov);
+    let mut idx = [0usize, 1, 2];
+    idx.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+    let ext = idx.map(|i| eig.eigenvalues[i].max(0.0).sqrt());
+    let q1 = eig.eigenvectors.column(idx[0]).into_owned();
+    let q2 = eig.eigenvectors.column(idx[1]).into_owned();
+    let q3 = q1.cross(&q2);
+    (c, ext, Matrix3::from_columns(&[q1, q2, q3]))
+}
+
+/// Checks a correspondence set: equal lengths, at least [`MIN_POINTS`], finite values, no
+/// duplicate points or pixels, not collinear.
+pub fn validate_correspondences(
+    points: &[Vector3<f64>],
+    pixels: &[Vector2<f64>],
+    collinear_threshold: f64,
+) -> Result<()> {
+    if points.len() != pixels.len() {
+        return Err(Error::LengthMismatch {
+            left: "object_points",
+            left_len: points.len(),
+            right: "pixels",
+            right_len: pixels.len(),
+        });
+    }
+    if points.len() < MIN_POINTS {
+        return Err(Error::TooFewPoints {
+            what: "the line-plane solver",
+            need: MIN_POINTS,
+            got: points.len(),
+            hint: "; N points give at most 2N-3 independent constraints, so five points leave the 9-unknown system at rank 7",
+        });
+    }
+    check_finite("object_points", points.iter().flat_map(|p| p.iter()))?;
+    check_finite("pixels", pixels.iter().flat_map(|p| p.iter()))?;
+    let (_, ext, _) = principal_axes(points);
+    let size = ext[0];
+    if size == 0.0 {
+        return Err(Error::DuplicatePoints {
+            argument: "object_points",
+            i: 0,
+            j: 1,
+            distance: 0.0,
+            relative: 0.0,
+        });
+    }
+    for i in 0..points.len() {
+        for j in i + 1..points.len() {
+            let d = (points[i] - points[j]).norm();
+            if d <= 1e-9 * size {
+                return Err(Error::DuplicatePoints {
+                    argument: "object_points",
+                    i,
+                    j,
+                    distance: d,
+                    relative: d / size,
+                });
+            }
+            let dp = (pixels[i] - pixels[j]).norm();
+            if dp <= 1e-6 {
+                return Err(Error::DuplicatePoints {
+                    argument: "pixels",
+                    i,
+                    j,
+                    distance: dp,
+                    relative: dp,
+                });
+            }
+        }
+    }
+    let ratio = ext[1] / size;
+    if ratio < collinear_threshold {
+        return Err(Error::Collinear {
+            argument: "object_points",
+            ratio,
+            threshold: collinear_threshold,
+        });
+    }
+    Ok(())
+}
+
+/// The image lines of all pairs, in normalised sensor coordinates (mm / `norm`), and the
+/// unit 3-D directions, as `(n, L)` pairs.
+fn pair_constraints(
+    points: &[Vector3<f64>],
+    mm: &[Vector2<f64>],
+) -> Vec<(Vector3<f64>, Vector3<f64>)> {
+    let n = points.len();
+    let mut out = Vec::with_capacity(n * (n - 1) / 2);
+    for i in 0..n {
+        for j in i + 1..n {
+            let dir = (points[i] - points[j]).normalize();
+            let (pi, pj) = (mm[i], mm[j]);
+            let l = Vector3::new(pj.y - pi.y, pi.x - pj.x, pj.x * pi.y - pi.x * pj.y);
+            out.push((dir, l.normalize()));
+        }
+    }
+    out
+}
+
+/// Sorted (descending) singular values and the right singular vector of the smallest.
+fn smallest_right_singular(m: DMatrix<f64>) -> Result<(Vec<f64>, Vec<f64>)> {
+    let cols = m.ncols();
+    let svd = m.svd(false, true);
+    let Some(v_t) = svd.v_t else {
+        return Err(Error::Degenerate {
+            what: "line-plane solver",
+            reason: "SVD failed".into(),
+        });
+    };
+    let sv = svd.singular_values;
+    let mut idx: Vec<usize> = (0..sv.len()).collect();
+    idx.sort_by(|&a, &b| sv[b].total_cmp(&sv[a]));
+    let sorted: Vec<f64> = idx.iter().map(|&i| sv[i]).collect();
+    let last = idx[idx.len() - 1];
+    let v: Vec<f64> = (0..cols).map(|c| v_t[(last, c)]).collect();
+    Ok((sorted, v))
+}
+
+/// Checks that the null space of M is one-dimensional: σ_{k−1}/σ₁ above the threshold.
+fn check_rank(what: &'static str, sv: &[f64], threshold: f64) -> Result<()> {
+    let k = sv.len();
+    let s1 = sv[0].max(f64::MIN_POSITIVE);
+    let next = sv[k - 2] / s1;
+    if !(next > threshold) {
+        return Err(Error::RankDeficient {
+            what,
+            smallest: sv[k - 1] / s1,
+            next,
+            gap: next,
+            threshold,
+        });
+    }
+    Ok(())
+}
+
+/// Recovers S, f (in normalised units) and R from W (row-major 9-vector).
+fn recover_from_w(w: &[f64]) -> Result<(f64, f64, Matrix3<f64>)> {
+    let wm = Matrix3::from_row_slice(w);
+    let (n1, n2, n3) = (
+        wm.column(0).norm(),
+        wm.column(1).norm(),
+        wm.column(2).norm(),
+    );
+    if !(n2 > 0.0 && n3 > 0.0) || !(n1 > 0.0) {
+        return Err(Error::Degenerate {
+            what: "line-plane solver",
+            reason: format!("a column of W vanished (norms {n1:.3e}, {n2:.3e}, {n3:.3e}): f or S is not recoverable"),
+        });
+    }
+    let s = n1 / n2;
+    let f = n2 / n3;
+    let mut r = wm * Matrix3::from_diagonal(&Vector3::new(1.0 / s, 1.0, f)) / n2;
+    if r.determinant() < 0.0 {
+        r = -r;
+    }
+    Ok((s, f, nearest_rotation(&r)?))
+}
+
+/// Translation by linear least squares (eqs. 26–29) given R, f (mm) and S, with the
+/// cheirality check; returns the camera centre T in {R}.
+fn solve_translation(
+    points: &[Vector3<f64>],
+    mm: &[Vector2<f64>],
+    r: &Matrix3<f64>,
+    f: f64,
+    s: f64,
+) -> Result<Vector3<f64>> {
+    // Unknown T' = Rᵀ T; rows: [f, 0, −X] · T' = f x' − X z', [0, f, −Y] · T' = f y' − Y z'.
+    let mut ata = Matrix3::zeros();
+    let mut atb = Vector3::zeros();
+    let rt = r.transpose();
+    for (p, m) in points.iter().zip(mm) {
+        let pp = rt * p;
+        let (x, y) = (m.x / s, m.y);
+        let rows = [
+            (Vector3::new(f, 0.0, -x), f * pp.x - x * pp.z),
+            (Vector3::new(0.0, f, -y), f * pp.y - y * pp.z),
+        ];
+        for (a, b) in rows {
+            ata += a * a.transpose();
+            atb += a * b;
+        }
+    }
+    let Some(chol) = ata.cholesky() else {
+        return Err(Error::Degenerate {
+            what: "translation step",
+            reason: "the least-squares system is singular".into(),
+        });
+    };
+    let tp = chol.solve(&atb);
+    for (index, p) in points.iter().enumerate() {
+        let depth = (rt * p - tp).z;
+        if !(depth > 0.0) {
+            return Err(Error::BehindCamera { index, depth });
+        }
+    }
+    Ok(r * tp)
+}
+
+/// Reprojection RMS (Euclidean, over points) in pixels.
+pub fn rms_reprojection(
+    sensor: &Sensor,
+    intr: &Intrinsics,
+    pose: &Pose,
+    points: &[Vector3<f64>],
+    pixels: &[Vector2<f64>],
+) -> Result<f64> {
+    let proj = project_points(sensor, intr, pose, points)?;
+    let ss: f64 = proj
+        .iter()
+        .zip(pixels)
+        .map(|(a, b)| (a - b).norm_squared())
+        .sum();
+    Ok((ss / points.len().max(1) as f64).sqrt())
+}
+
+/// Observability of f and S from the 8-parameter Jacobian at an estimate.
+pub fn observability(
+    sensor: &Sensor,
+    intr: &Intrinsics,
+    pose: &Pose,
+    points: &[Vector3<f64>],
+    planar_condition: Option<f64>,
+    flag_per_px: f64,
+) -> Observability {
+    let mut jtj = SMatrix::<f64, 8, 8>::zeros();
+    for p in points {
+        if let Some((_, j)) = project_with_jacobian(sensor, intr, pose, p) {
+            jtj += j.transpose() * j;
+        }
+    }
+    // Scale the columns for a well-conditioned inverse.
+    let d = jtj
+        .diagonal()
+        .map(|v| if v > 0.0 { 1.0 / v.sqrt() } else { 0.0 });
+    let dm = SMatrix::<f64, 8, 8>::from_diagonal(&d);
+    let scaled = dm * jtj * dm;
+    let (f_std, s_std) = match scaled.try_inverse() {
+        Some(inv) if d[0] > 0.0 && d[1] > 0.0 => {
+            let cov = dm * inv * dm;
+            let (vf, vs) = (cov[(0, 0)], cov[(1, 1)]);
+            if vf > 0.0 && vs > 0.0 && vf.is_finite() && vs.is_finite() {
+                (vf.sqrt() / intr.focal_mm, vs.sqrt())
+            } else {
+                (f64::INFINITY, f64::INFINITY)
+            }
+        }
+        _ => (f64::INFINITY, f64::INFINITY),
+    };
+    let poorly = !(f_std <= flag_per_px)
+        || !(s_std <= flag_per_px)
+        || planar_condition.is_some_and(|c| !(c < 1e8));
+    Observability {
+        focal_rel_std_per_px: f_std,
+        scale_std_per_px: s_std,
+        planar_condition,
+        poorly_determined: poorly,
+    }
+}
+
+/// Solves the line-plane constraints for f, S, R and T from N ≥ 6 correspondences between
+/// target points (`object_points`, in {R}, any length unit) and measured pixels.
+///
+/// The translation comes out in the unit of the points; f in mm (through the pixel pitch).
+///
+/// # Errors
+/// [`Error::TooFewPoints`], [`Error::LengthMismatch`], [`Error::NonFinite`],
+/// [`Error::DuplicatePoints`], [`Error::Collinear`], [`Error::RankDeficient`],
+/// [`Error::PaperFormSingular`], [`Error::BehindCamera`], [`Error::Degenerate`].
+pub fn solve_lines(
+    object_points: &[Vector3<f64>],
+    pixels: &[Vector2<f64>],
+    sensor: &Sensor,
+    options: &LineOptions,
+) -> Result<CameraEstimate> {
+    validate_correspondences(object_points, pixels, options.collinear_threshold)?;
+    let mm: Vec<Vector2<f64>> = pixels.iter().map(|p| sensor.pixel_to_mm(p)).collect();
+    // Normalise the sensor coordinates so the three entries of L are of one magnitude;
+    // the focal length comes out in these units and is scaled back.
+    let norm = (mm.iter().map(|m| m.norm_squared()).sum::<f64>() / mm.len() as f64).sqrt();
+    let norm = if norm > 0.0 && norm.is_finite() {
+        norm
+    } else {
+        1.0
+    };
+    let mm_n: Vec<Vector2<f64>> = mm.iter().map(|m| m / norm).collect();
+
+    let (_, ext, _) = principal_axes(object_points);
+    let planar = ext[2] / ext[0] < options.planar_threshold;
+    let method = match options.method {
+        LineMethod::Homogeneous if planar => LineMethod::Planar,
+        m => m,
+    };
+    if method == LineMethod::Planar {
+        return solve_planar(object_points, pixels, &mm, &mm_n, norm, sensor, options);
+    }
+
+    let cons = pair_constraints(object_points, &mm_n);
+    let mut m = DMatrix::<f64>::zeros(cons.len(), 9);
+    for (row, (n, l)) in cons.iter().enumerate() {
+        for a in 0..3 {
+            for b in 0..3 {
+                m[(row, 3 * a + b)] = n[a] * l[b];
+            }
+        }
+    }
+    let (sv, mut w) = smallest_right_singular(m.clone())?;
+    check_rank(
+        "the 9-unknown line-plane system",
+        &sv,
+        options.rank_threshold,
+    )?;
+
+    if method == LineMethod::Paper {
+        let (_, _, r_h) = recover_from_w(&w)?;
+        let r5 = r_h[(1, 1)];
+        if r5.abs() < options.paper_r5_threshold {
+            return Err(Error::PaperFormSingular {
+                r5: r5.abs(),
+                threshold: options.paper_r5_threshold,
+            });
+        }
+        // Eq. 23: fix w5 = 1 and solve the other 8 in the least-squares sense.
+        let mut a = DMatrix::<f64>::zeros(cons.len(), 8);
+        let mut b = nalgebra::DVector::<f64>::zeros(cons.len());
+        for row in 0..cons.len() {
+            let mut c = 0;
+            for k in 0..9 {
+                if k == 4 {
+                    b[row] = -m[(row, k)];
+                } else {
+                    a[(row, c)] = m[(row, k)];
+                    c += 1;
+                }
+            }
+        }
+        let svd = a.svd(true, true);
+        let x = svd.solve(&b, 1e-14).map_err(|e| Error::Degenerate {
+            what: "paper r5-normalised solver",
+            reason: e.to_string(),
+        })?;
+        w = (0..9)
+            .map(|k| {
+                if k == 4 {
+                    1.0
+                } else {
+                    x[if k < 4 { k } else { k - 1 }]
+                }
+            })
+            .collect();
+    }
+
+    let (s, f_n, r) = recover_from_w(&w)?;
+    let f = f_n * norm;
+    let t = solve_translation(object_points, &mm, &r, f, s)?;
+    finish(
+        object_points,
+        pixels,
+        sensor,
+        options,
+        f,
+        s,
+        Pose::new(r, t),
+        sv,
+        method,
+        None,
+    )
+}
+
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    points: &[Vector3<f64>],
+    pixels: &[Vector2<f64>],
+    sensor: &Sensor,
+    options: &LineOptions,
+    f: f64,
+    s: f64,
+    pose: Pose,
+    singular_values: Vec<f64>,
+    method: LineMethod,
+    planar_condition: Option<f64>,
+) -> Result<CameraEstimate> {
+    let intrinsics = Intrinsics::new(f, s).map_err(|_| Error::Degenerate {
+        what: "line-plane solver",
+        reason: format!("recovered f = {f:.6e} mm, S = {s:.6e} are not usable"),
+    })?;
+    let rms_px = rms_reprojection(sensor, &intrinsics, &pose, points, pixels)?;
+    let observability = observability(
+        sensor,
+        &intrinsics,
+        &pose,
+        points,
+        planar_condition,
+        options.focal_flag_per_px,
+    );
+    Ok(CameraEstimate {
+        intrinsics,
+        ref_from_camera: pose,
+        rms_px,
+        singular_values,
+        method,
+        observability,
+        covariance: None,
+    })
+}
+
+/// The planar variant of SPEC §3.1.
+fn solve_planar(
+    points: &[Vector3<f64>],
+    pixels: &[Vector2<f64>],
+    mm: &[Vector2<f64>],
+    mm_n: &[Vector2<f64>],
+    norm: f64,
+    sensor: &Sensor,
+    options: &LineOptions,
+) -> Result<CameraEstimate> {
+    let (c, _, q) = principal_axes(points);
+    let local: Vec<Vector3<f64>> = points.iter().map(|p| q.transpose() * (p - c)).collect();
+    let cons = pair_constraints(&local, mm_n);
+    let mut m = DMatrix::<f64>::zeros(cons.len(), 6);
+    for (row, (n, l)) in cons.iter().enumerate() {
+        for b in 0..3 {
+            m[(row, b)] = n.x * l[b];
+            m[(row, 3 + b)] = n.y * l[b];
+        }
+    }
+    let (sv, v) = smallest_right_singular(m)?;
+    check_rank(
+        "the planar 6-unknown line-plane system",
+        &sv,
+        options.rank_threshold,
+    )?;
+    let (a, b) = (
+        Vector3::new(v[0], v[1], v[2]),
+        Vector3::new(v[3], v[4], v[5]),
+    );
+    // Row orthonormality of R: unknowns (u = 1/S², w = f², λ²).
+    let sys = Matrix3::new(
+        a.x * a.x,
+        a.z * a.z,
+        -1.0,
+        b.x * b.x,
+        b.z * b.z,
+        -1.0,
+        a.x * b.x,
+        a.z * b.z,
+        0.0,
+    );
+    let rhs = Vector3::new(-a.y * a.y, -b.y * b.y, -a.y * b.y);
+    let svd3 = sys.svd(false, false);
+    let smax = svd3.singular_values.max();
+    let smin = svd3.singular_values.min();
+    let condition = if smin > 0.0 {
+        smax / smin
+    } else {
+        f64::INFINITY
+    };
+    let sol = sys.lu().solve(&rhs);
+    let Some(sol) = sol.filter(|s| s.iter().all(|v| v.is_finite())) else {
+        return Err(Error::Degenerate {
+            what: "planar line-plane solver",
+            reason: format!("critical configuration: the (1/S², f², λ²) system is singular (condition {condition:.3e}); f and S cannot both be recovered from this view of a planar target"),
+        });
+    };
+    let (u, w2, l2) = (sol.x, sol.y, sol.z);
+    if !(u > 0.0 && w2 > 0.0 && l2 > 0.0) {
+        return Err(Error::Degenerate {
+            what: "planar line-plane solver",
+            reason: format!("no physical solution (1/S² = {u:.3e}, f² = {w2:.3e}, λ² = {l2:.3e}; condition {condition:.3e}): near the critical configuration or the data are inconsistent"),
+        });
+    }
+    let (s, f_n, lam) = (1.0 / u.sqrt(), w2.sqrt(), l2.sqrt());
+    let r1 = Vector3::new(a.x / s, a.y, a.z * f_n) / lam;
+    let r2 = Vector3::new(b.x / s, b.y, b.z * f_n) / lam;
+    let f = f_n * norm;
+    let mut best: Option<(f64, Pose)> = None;
+    let mut last_err = None;
+    for sign in [1.0, -1.0] {
+        let (ra, rb) = (r1 * sign, r2 * sign);
+        let rp = Matrix3::from_rows(&[ra.transpose(), rb.transpose(), ra.cross(&rb).transpose()]);
+        let r = match nearest_rotation(&(q * rp)) {
+            Ok(r) => r,
+            Err(e) => {
+                last_err = Some(e);
+                continue;
+            }
+        };
+        match solve_translation(points, mm, &r, f, s) {
+            Ok(t) => {
+                let pose = Pose::new(r, t);
+                let intr = Intrinsics::new(f, s)?;
+                let rms = rms_reprojection(sensor, &intr, &pose, points, pixels)?;
+                if best.as_ref().is_none_or(|(b, _)| rms < *b) {
+                    best = Some((rms, pose));
+                }
+            }
+            Err(e) => last_err = Some(e),
+        }
+    }
+    match best {
+        Some((_, pose)) => finish(
+            points,
+            pixels,
+            sensor,
+            options,
+            f,
+            s,
+            pose,
+            sv,
+            LineMethod::Planar,
+            Some(condition),
+        ),
+        None => Err(last_err.unwrap_or(Error::Degenerate {
+            what: "planar line-plane solver",
+            reason: "no candidate".into(),
+        })),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{Scene, SceneRng, TargetKind};
+
+    fn check_exact(
+        scene: &Scene,
+        est: &CameraEstimate,
+        tol: f64,
+    ) -> std::result::Result<(), String> {
+        let ef = (est.focal_mm() - scene.intrinsics.focal_mm).abs() / scene.intrinsics.focal_mm;
+        let es = (est.scale() - scene.intrinsics.scale).abs() / scene.intrinsics.scale;
+        let er = (est.ref_from_camera.rotation - scene.ref_from_camera.rotation).norm();
+        let tn = scene.ref_from_camera.translation.norm();
+        let et = (est.ref_from_camera.translation - scene.ref_from_camera.translation).norm() / tn;
+        if ef < tol && es < tol && er < tol && et < tol {
+            Ok(())
+        } else {
+            Err(format!(
+                "f {ef:.2e} S {es:.2e} R {er:.2e} T {et:.2e} ({:?})",
+                est.method
+            ))
+        }
+    }
+
+    #[test]
+    fn paper_table3_exact_both_forms() {
+        for view in 0..5 {
+            let scene = Scene::paper(view).unwrap();
+            for method in [LineMethod::Homogeneous, LineMethod::Paper] {
+                let opts = LineOptions {
+                    method,
+                    ..Default::default()
+                };
+                let est = solve_lines(&scene.points, &scene.pixels, &scene.sensor, &opts).unwrap();
+                check_exact(&scene, &est, 1e-9).unwrap();
+                assert!(est.rms_px < 1e-8);
+                assert_eq!(est.singular_values.len(), 9);
+            }
+        }
+    }
+
+    #[test]
+    fn paper_views_are_flagged_poorly_determined() {
+        // No roll: f and S are poorly determined from the near-planar bolt (SPEC §3.1).
+        let scene = Scene::paper_150().unwrap();
+        let est = solve_lines(
+            &scene.points,
+            &scene.pixels,
+            &scene.sensor,
+            &LineOptions::default(),
+        )
+        .unwrap();
+        let o = est.observability;
+        assert!(o.poorly_determined, "{o:?}");
+        // SPEC §3.2: f ±7.3 % at 0.25 px, i.e. ~0.29 per px.
+        assert!(
+            (o.focal_rel_std_per_px * 0.25 - 0.073).abs() < 0.01,
+            "{o:?}"
+        );
+    }
+
+    #[test]
+    fn planar_exact_and_forced() {
+        let mut rng = SceneRng::new(3);
+        for _ in 0..50 {
+            let scene =
+                Scene::random(&mut rng, TargetKind::Planar, 8, (4.0, 50.0), (0.9, 1.1)).unwrap();
+            let est = solve_lines(
+                &scene.points,
+                &scene.pixels,
+                &scene.sensor,
+                &LineOptions::default(),
+            )
+            .unwrap();
+            assert_eq!(est.method, LineMethod::Planar);
+            check_exact(&scene, &est, 1e-8).unwrap();
+        }
+    }
+
+    #[test]
+    fn five_points_are_too_few() {
+        let scene = Scene::paper_150().unwrap();
+        let err = solve_lines(
+            &scene.points[..5],
+            &scene.pixels[..5],
+            &scene.sensor,
+            &LineOptions::default(),
+        )
+        .unwrap_err();
+        assert!(matches!(
+            err,
+            Error::TooFewPoints {
+                need: 6,
+                got: 5,
+                ..
+            }
+        ));
+        assert!(err.to_string().contains("rank 7"));
+    }
+
+    #[test]
+    fn bad_inputs_are_typed_errors() {
+        let scene = Scene::paper_150().unwrap();
+        let (p, x, s) = (&scene.points, &scene.pixels, &scene.sensor);
+        let o = LineOptions::default();
+        assert!(matches!(
+            solve_lines(p, &x[..5], s, &o),
+            Err(Error::LengthMismatch {
+                left_len: 6,
+                right_len: 5,
+                ..
+            })
+        ));
+        let mut xn = x.clone();
+        xn[2].x = f64::NAN;
+        assert!(matches!(
+            solve_lines(p, &xn, s, &o),
+            Err(Error::NonFinite {
+                argument: "pixels",
+                ..
+            })
+        ));
+        let mut pn = p.clone();
+        pn[1].z = f64::INFINITY;
+        assert!(matches!(
+            solve_lines(&pn, x, s, &o),
+            Err(Error::NonFinite {
+                argument: "object_points",
+                ..
+            })
+        ));
+        let mut pd = p.clone();
+        pd[3] = pd[0];
+        assert!(matches!(
+            solve_lines(&pd, x, s, &o),
+            Err(Error::DuplicatePoints { i: 0, j: 3, .. })
+        ));
+        let line: Vec<Vector3<f64>> = (0..6)
+            .map(|i| Vector3::new(f64::from(i), 2.0 * f64::from(i), 0.5))
+            .collect();
+        assert!(matches!(
+            solve_lines(&line, x, s, &o),
+            Err(Error::Collinear { .. })
+        ));
+        // Behind the camera: mirror the pixels through the centre (the same lines, the
+        // camera turned around) is not enough; put the points behind by flipping depth.
+        let flipped = Pose::new(
+            scene.ref_from_camera.rotation,
+            scene.ref_from_camera.translation,
+        );
+        let behind: Vec<Vector3<f64>> = p
+            .iter()
+            .map(|q| {
+                let pc = flipped.inverse_transform_point(q);
+                flipped.transform_point(&Vector3::new(pc.x, pc.y, -pc.z))
+            })
+            .collect();
+        assert!(matches!(
+            solve_lines(&behind, x, s, &o),
+            Err(Error::BehindCamera { .. }) | Err(Error::Degenerate { .. })
+        ));
+    }
+
+    #[test]
+    fn rank_deficient_and_paper_singular() {
+        // Points with relief too small for the planar switch but too small for rank 8.
+        let scene = Scene::paper_150().unwrap();
+        let flat: Vec<Vector3<f64>> = scene
+            .points
+            .iter()
+            .map(|p| Vector3::new(p.x, p.y, 0.3 + 1e-12 * p.x))
+            .collect();
+        let opts = LineOptions {
+            planar_threshold: 0.0,
+            ..Default::default()
+        };
+        let px = crate::camera::project_points(
+            &scene.sensor,
+            &scene.intrinsics,
+            &scene.ref_from_camera,
+            &flat,
+        )
+        .unwrap();
+        assert!(matches!(
+            solve_lines(&flat, &px, &scene.sensor, &opts),
+            Err(Error::RankDeficient { .. })
+        ));
+        // r5 = 0: camera y axis orthogonal to {R}'s y axis.
+        let pose = Pose::new(
+            crate::rotation::rot_z(std::f64::consts::FRAC_PI_2)
+                * crate::rotation::rot_x(std::f64::consts::PI),
+            Vector3::new(0.5, 0.2, 40.0),
+        );
+        let mut rng = SceneRng::new(1);
+        let pts: Vec<Vector3<f64>> = (0..8)
+            .map(|_| {
+                Vector3::new(
+                    rng.range(-5.0, 5.0),
+                    rng.range(-5.0, 5.0),
+                    rng.range(-3.0, 3.0),
+                )
+            })
+            .collect();
+        let s2 = Scene::new(scene.sensor, scene.intrinsics, pose, pts).unwrap();
+        let paper = LineOptions {
+            method: LineMethod::Paper,
+            ..Default::default()
+        };
+        assert!(matches!(
+            solve_lines(&s2.points, &s2.pixels, &s2.sensor, &paper),
+            Err(Error::PaperFormSingular { .. })
+        ));
+        solve_lines(&s2.points, &s2.pixels, &s2.sensor, &LineOptions::default()).unwrap();
+    }
+}

@@ -1,0 +1,268 @@
+//! The one synthetic-scene generator shared by tests, benchmarks and the demo: the paper's
+//! camera, bolt and Table 3 views (SPEC §5), random scenes of general, planar and
+//! near-planar targets, and pixel noise. A small deterministic PRNG keeps scenes
+//! reproducible from a seed without an extra dependency.
+
+use nalgebra::{Vector2, Vector3};
+
+use crate::camera::{project_points, Intrinsics, Sensor};
+use crate::error::Result;
+use crate::pose::Pose;
+use crate::rotation::{exp_so3, rot_x};
+
+/// The six top vertices of the paper's hexagonal bolt head in {R}, in cm (SPEC §5).
+pub const PAPER_BOLT_CM: [[f64; 3]; 6] = [
+    [0.0, 4.0, 0.42],
+    [-4.0, 3.0, 0.42],
+    [-5.0, -2.0, 0.32],
+    [-1.0, -4.0, 0.4],
+    [3.0, -3.0, 0.4],
+    [4.0, 2.0, 0.25],
+];
+
+/// The paper's Table 3 views: (rotation about x in degrees, true camera centre in cm).
+pub const PAPER_VIEWS: [(f64, [f64; 3]); 5] = [
+    (155.0, [0.0, -17.4, 40.5]),
+    (150.0, [0.0, -18.0, 33.6]),
+    (145.0, [0.0, -17.0, 33.0]),
+    (144.0, [0.0, -20.6, 30.4]),
+    (140.0, [0.0, -19.3, 24.2]),
+];
+
+/// The focal length (mm) that reproduces the paper's views.
+pub const PAPER_FOCAL_MM: f64 = 17.5;
+
+/// The paper's bolt vertices as vectors (cm).
+pub fn paper_bolt() -> Vec<Vector3<f64>> {
+    PAPER_BOLT_CM
+        .iter()
+        .map(|p| Vector3::new(p[0], p[1], p[2]))
+        .collect()
+}
+
+/// `ref_from_camera` of a paper view: `R = Rx(−angle)`, camera centre as listed.
+pub fn paper_pose(angle_deg: f64, centre_cm: [f64; 3]) -> Pose {
+    Pose::new(
+        rot_x(-angle_deg.to_radians()),
+        Vector3::new(centre_cm[0], centre_cm[1], centre_cm[2]),
+    )
+}
+
+/// A deterministic PRNG (SplitMix64) with uniform and Gaussian draws.
+#[derive(Debug, Clone)]
+pub struct SceneRng {
+    state: u64,
+}
+
+impl SceneRng {
+    /// A generator from a seed.
+    pub fn new(seed: u64) -> Self {
+        Self {
+            state: seed ^ 0x9E37_79B9_7F4A_7C15,
+        }
+    }
+
+    /// The next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [0, 1).
+    pub fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+
+    /// Uniform in [lo, hi).
+    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.uniform()
+    }
+
+    /// Standard normal (Box-Muller).
+    pub fn gaussian(&mut self) -> f64 {
+        let u1 = self.uniform().max(1e-300);
+        let u2 = self.uniform();
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
+
+    /// A uniformly random rotation axis times an angle in [0, max_angle).
+    pub fn rotation_vector(&mut self, max_angle: f64) -> Vector3<f64> {
+        let v = Vector3::new(self.gaussian(), self.gaussian(), self.gaussian());
+        let n = v.norm().max(1e-12);
+        v / n * self.range(0.0, max_angle)
+    }
+}
+
+/// The kind of target a random scene uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TargetKind {
+    /// Points spread in a cube (thickness comparable to size).
+    General,
+    /// Points exactly on a plane (z = 0 in the target frame, then rotated).
+    Planar,
+    /// Points on a plane with small out-of-plane relief, like the paper's bolt
+    /// (relief about 2 % of the size).
+    NearPlanar,
+}
+
+/// A synthetic camera view of a target: the truth and its exact pixels.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    /// The pixel grid.
+    pub sensor: Sensor,
+    /// The true intrinsics.
+    pub intrinsics: Intrinsics,
+    /// The true camera pose `ref_from_camera`.
+    pub ref_from_camera: Pose,
+    /// The target points in {R}.
+    pub points: Vec<Vector3<f64>>,
+    /// Their exact projections (pixels).
+    pub pixels: Vec<Vector2<f64>>,
+}
+
+impl Scene {
+    /// A scene from its parts; projects the points (fails if one is behind the camera).
+    pub fn new(
+        sensor: Sensor,
+        intrinsics: Intrinsics,
+        ref_from_camera: Pose,
+        points: Vec<Vector3<f64>>,
+    ) -> Result<Self> {
+        let pixels = project_points(&sensor, &intrinsics, &ref_from_camera, &points)?;
+        Ok(Self {
+            sensor,
+            intrinsics,
+            ref_from_camera,
+            points,
+            pixels,
+        })
+    }
+
+    /// One of the paper's Table 3 views (index 0..5: 155°, 150°, 145°, 144°, 140°) of the
+    /// bolt, with f = 17.5 mm and S = 1, on the paper's sensor.
+    pub fn paper(view: usize) -> Result<Self> {
+        let (angle, centre) = PAPER_VIEWS[view.min(PAPER_VIEWS.len() - 1)];
+        Self::new(
+            Sensor::paper(),
+            Intrinsics::new(PAPER_FOCAL_MM, 1.0)?,
+            paper_pose(angle, centre),
+            paper_bolt(),
+        )
+    }
+
+    /// The paper's 150° view (Table 1), the demo's scene.
+    pub fn paper_150() -> Result<Self> {
+        Self::paper(1)
+    }
+
+    /// A random scene: `n` points of the given kind (size ~10 units around the origin of
+    /// {R}), a camera looking at them from a random direction at a distance giving a
+    /// target of 150–500 px on the paper's sensor, f in `focal_range` mm and S in
+    /// `scale_range`. All points are in front of the camera and inside the image.
+    pub fn random(
+        rng: &mut SceneRng,
+        kind: TargetKind,
+        n: usize,
+        focal_range: (f64, f64),
+        scale_range: (f64, f64),
+    ) -> Result<Self> {
+        let sensor = Sensor::paper();
+        loop {
+            let target_rot = exp_so3(&rng.rotation_vector(std::f64::consts::PI));
+            let points: Vec<Vector3<f64>> = (0..n)
+                .map(|_| {
+                    let local = match kind {
+                        TargetKind::General => Vector3::new(
+                            rng.range(-5.0, 5.0),
+                            rng.range(-5.0, 5.0),
+                            rng.range(-5.0, 5.0),
+                        ),
+                        TargetKind::Planar => {
+                            Vector3::new(rng.range(-5.0, 5.0), rng.range(-5.0, 5.0), 0.0)
+                        }
+                        TargetKind::NearPlanar => Vector3::new(
+                            rng.range(-5.0, 5.0),
+                            rng.range(-5.0, 5.0),
+                            rng.range(-0.1, 0.1),
+                        ),
+                    };
+                    target_rot * local
+                })
+                .collect();
+            let focal = rng.range(focal_range.0, focal_range.1);
+            let scale = rng.range(scale_range.0, scale_range.1);
+            let intr = Intrinsics::new(focal, scale)?;
+            // Target size on the image: ~10 units spanning 150–500 px vertically.
+            let span_px = rng.range(150.0, 500.0).min(0.9 * f64::from(sensor.height));
+            let distance = 10.0 * intr.fy(&sensor) / span_px;
+            // Camera looks along a random direction within 70° of the target normal.
+            let normal = target_rot * Vector3::z();
+            let tilt = exp_so3(&rng.rotation_vector(70f64.to_radians()));
+            let view_dir = -(tilt * normal); // camera z axis points toward the target
+            let centre = -view_dir * distance;
+            // Build camera axes: z = view_dir, random roll about it.
+            let helper = if view_dir.x.abs() < 0.9 {
+                Vector3::x()
+            } else {
+                Vector3::y()
+            };
+            let x0 = view_dir.cross(&helper).normalize();
+            let y0 = view_dir.cross(&x0);
+            let roll = rng.range(-std::f64::consts::PI, std::f64::consts::PI);
+            let (s, c) = roll.sin_cos();
+            let xa = x0 * c + y0 * s;
+            let ya = view_dir.cross(&xa);
+            let rot = nalgebra::Matrix3::from_columns(&[xa, ya, view_dir]);
+            let pose = Pose::new(rot, centre);
+            if let Ok(scene) = Scene::new(sensor, intr, pose, points) {
+                if scene.pixels.iter().all(|p| sensor.contains(p)) {
+                    return Ok(scene);
+                }
+            }
+        }
+    }
+
+    /// The pixels with i.i.d. zero-mean uniform noise of standard deviation `sigma_px`
+    /// (half-width σ√3) on each coordinate.
+    pub fn noisy_pixels_uniform(&self, rng: &mut SceneRng, sigma_px: f64) -> Vec<Vector2<f64>> {
+        let h = sigma_px * 3f64.sqrt();
+        self.pixels
+            .iter()
+            .map(|p| p + Vector2::new(rng.range(-h, h), rng.range(-h, h)))
+            .collect()
+    }
+
+    /// The pixels with i.i.d. Gaussian noise of standard deviation `sigma_px`.
+    pub fn noisy_pixels_gaussian(&self, rng: &mut SceneRng, sigma_px: f64) -> Vec<Vector2<f64>> {
+        self.pixels
+            .iter()
+            .map(|p| p + Vector2::new(rng.gaussian(), rng.gaussian()) * sigma_px)
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_views_project_inside_except_145() {
+        for view in 0..5 {
+            let s = Scene::paper(view).unwrap();
+            let inside = s.pixels.iter().all(|p| s.sensor.contains(p));
+            assert_eq!(inside, view != 2, "view {view}: {:?}", s.pixels);
+        }
+    }
+
+    #[test]
+    fn rng_is_deterministic_and_uniform() {
+        let mut a = SceneRng::new(7);
+        let mut b = SceneRng::new(7);
+        assert_eq!(a.next_u64(), b.next_u64());
+        let m: f64 = (0..10000).map(|_| a.uniform()).sum::<f64>() / 10000.0;
+        assert!((m - 0.5).abs() < 0.02);
+    }
+}
