@@ -47,14 +47,7 @@ impl Sensor {
     }
 
     /// A sensor with an explicit image centre (in pixels).
-    pub fn with_centre(
-        width: u32,
-        height: u32,
-        dx: f64,
-        dy: f64,
-        cx: f64,
-        cy: f64,
-    ) -> Result<Self> {
+    pub fn with_centre(width: u32, height: u32, dx: f64, dy: f64, cx: f64, cy: f64) -> Result<Self> {
         if width == 0 {
             return Err(Error::InvalidValue {
                 argument: "width",
@@ -326,25 +319,14 @@ impl Intrinsics {
         check_positive("K[1][1] (fy)", k[(1, 1)])?;
         let focal_mm = k[(1, 1)] * sensor.dy;
         let scale = k[(0, 0)] * sensor.dx / focal_mm;
-        let s = Sensor::with_centre(
-            sensor.width,
-            sensor.height,
-            sensor.dx,
-            sensor.dy,
-            k[(0, 2)],
-            k[(1, 2)],
-        )?;
+        let s = Sensor::with_centre(sensor.width, sensor.height, sensor.dx, sensor.dy, k[(0, 2)], k[(1, 2)])?;
         Ok((Self::new(focal_mm, scale)?, s))
     }
 }
 
 /// Projects a point given in camera coordinates to pixels; `None` when `z_c ≤ 0`.
 #[inline]
-pub fn project_in_camera(
-    sensor: &Sensor,
-    intr: &Intrinsics,
-    point_in_camera: &Vector3<f64>,
-) -> Option<Vector2<f64>> {
+pub fn project_in_camera(sensor: &Sensor, intr: &Intrinsics, point_in_camera: &Vector3<f64>) -> Option<Vector2<f64>> {
     let z = point_in_camera.z;
     if z <= 0.0 || !z.is_finite() {
         return None;
@@ -378,11 +360,7 @@ pub fn project_points(
 
 /// Back-projects a pixel to the unit ray (in camera coordinates) through it, undoing the
 /// distortion first.
-pub fn backproject(
-    sensor: &Sensor,
-    intr: &Intrinsics,
-    pixel: &Vector2<f64>,
-) -> Result<Vector3<f64>> {
+pub fn backproject(sensor: &Sensor, intr: &Intrinsics, pixel: &Vector2<f64>) -> Result<Vector3<f64>> {
     check_finite("pixel", pixel.iter())?;
     let nd = Vector2::new(
         (pixel.x - sensor.cx) / intr.fx(sensor),
@@ -394,11 +372,7 @@ pub fn backproject(
 
 /// Undistorts pixels: the pixels an ideal (distortion-free) camera with the same `f`, `S`
 /// and centre would have measured.
-pub fn undistort_pixels(
-    sensor: &Sensor,
-    intr: &Intrinsics,
-    pixels: &[Vector2<f64>],
-) -> Result<Vec<Vector2<f64>>> {
+pub fn undistort_pixels(sensor: &Sensor, intr: &Intrinsics, pixels: &[Vector2<f64>]) -> Result<Vec<Vector2<f64>>> {
     if intr.distortion.is_zero() {
         return Ok(pixels.to_vec());
     }
@@ -446,8 +420,7 @@ pub fn project_with_jacobian(
     j[(0, 0)] = intr.scale * nd.x / sensor.dx;
     j[(1, 0)] = nd.y / sensor.dy;
     j[(0, 1)] = intr.focal_mm * nd.x / sensor.dx;
-    j.fixed_view_mut::<2, 3>(0, 2)
-        .copy_from(&(dpix_dpc * dpc_dtheta));
+    j.fixed_view_mut::<2, 3>(0, 2).copy_from(&(dpix_dpc * dpc_dtheta));
     j.fixed_view_mut::<2, 3>(0, 5).copy_from(&(-dpix_dpc * rt));
     Some((pixel, j))
 }
@@ -546,8 +519,7 @@ mod tests {
                 distortion: i.distortion,
             };
             let pp = Pose::new(
-                crate::rotation::exp_so3(&Vector3::new(params[2], params[3], params[4]))
-                    * pose.rotation,
+                crate::rotation::exp_so3(&Vector3::new(params[2], params[3], params[4])) * pose.rotation,
                 Vector3::new(params[5], params[6], params[7]),
             );
             project_points(&s, &ii, &pp, &[p]).unwrap()[0]

@@ -6,7 +6,7 @@ use thiserror::Error;
 /// Result alias used across the crate.
 pub type Result<T> = std::result::Result<T, Error>;
 
-/// Coarse families of [`Error`], used by the bindings to choose an exception class.
+/// Coarse families of [`Error`](enum@Error), used by the bindings to choose an exception class.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum ErrorKind {
     /// The caller's data are malformed: wrong sizes, NaN, out-of-range values.
@@ -201,7 +201,7 @@ pub enum Error {
     /// A robot description or config could not be parsed.
     #[error("{source_name}: {message}")]
     Parse {
-        /// File name, or "<string>".
+        /// File name, or `<string>` for text.
         source_name: String,
         /// What the parser said (with line where known).
         message: String,
@@ -251,17 +251,10 @@ impl Error {
 }
 
 /// Checks that every value is finite; names the argument and the flat index otherwise.
-pub(crate) fn check_finite<'a>(
-    argument: &'static str,
-    values: impl IntoIterator<Item = &'a f64>,
-) -> Result<()> {
+pub(crate) fn check_finite<'a>(argument: &'static str, values: impl IntoIterator<Item = &'a f64>) -> Result<()> {
     for (index, &value) in values.into_iter().enumerate() {
         if !value.is_finite() {
-            return Err(Error::NonFinite {
-                argument,
-                index,
-                value,
-            });
+            return Err(Error::NonFinite { argument, index, value });
         }
     }
     Ok(())

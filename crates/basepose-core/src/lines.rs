@@ -88,6 +88,9 @@ pub struct LineOptions {
     pub collinear_threshold: f64,
     /// |r5| below which the paper's form is refused.
     pub paper_r5_threshold: f64,
+    /// Condition number of the planar variant's (1/S², f², λ²) system above which the view
+    /// is refused as the critical configuration.
+    pub critical_condition: f64,
     /// Relative focal-length standard deviation per pixel of noise above which f and S
     /// are flagged as poorly determined.
     pub focal_flag_per_px: f64,
@@ -101,6 +104,7 @@ impl Default for LineOptions {
             planar_threshold: 1e-7,
             collinear_threshold: 1e-4,
             paper_r5_threshold: 1e-3,
+            critical_condition: 1e12,
             focal_flag_per_px: 0.1,
         }
     }
@@ -253,10 +257,7 @@ pub fn validate_correspondences(
 
 /// The image lines of all pairs, in normalised sensor coordinates (mm / `norm`), and the
 /// unit 3-D directions, as `(n, L)` pairs.
-fn pair_constraints(
-    points: &[Vector3<f64>],
-    mm: &[Vector2<f64>],
-) -> Vec<(Vector3<f64>, Vector3<f64>)> {
+fn pair_constraints(points: &[Vector3<f64>], mm: &[Vector2<f64>]) -> Vec<(Vector3<f64>, Vector3<f64>)> {
     let n = points.len();
     let mut out = Vec::with_capacity(n * (n - 1) / 2);
     for i in 0..n {
@@ -309,12 +310,8 @@ fn check_rank(what: &'static str, sv: &[f64], threshold: f64) -> Result<()> {
 /// Recovers S, f (in normalised units) and R from W (row-major 9-vector).
 fn recover_from_w(w: &[f64]) -> Result<(f64, f64, Matrix3<f64>)> {
     let wm = Matrix3::from_row_slice(w);
-    let (n1, n2, n3) = (
-        wm.column(0).norm(),
-        wm.column(1).norm(),
-        wm.column(2).norm(),
-    );
-    if !(n2 > 0.0 && n3 > 0.0) || !(n1 > 0.0) {
+    let (n1, n2, n3) = (wm.column(0).norm(), wm.column(1).norm(), wm.column(2).norm());
+    if !(n1 > 0.0 && n2 > 0.0 && n3 > 0.0) {
         return Err(Error::Degenerate {
             what: "line-plane solver",
             reason: format!("a column of W vanished (norms {n1:.3e}, {n2:.3e}, {n3:.3e}): f or S is not recoverable"),
@@ -379,11 +376,7 @@ pub fn rms_reprojection(
     pixels: &[Vector2<f64>],
 ) -> Result<f64> {
     let proj = project_points(sensor, intr, pose, points)?;
-    let ss: f64 = proj
-        .iter()
-        .zip(pixels)
-        .map(|(a, b)| (a - b).norm_squared())
-        .sum();
+    let ss: f64 = proj.iter().zip(pixels).map(|(a, b)| (a - b).norm_squared()).sum();
     Ok((ss / points.len().max(1) as f64).sqrt())
 }
 
@@ -403,9 +396,7 @@ pub fn observability(
         }
     }
     // Scale the columns for a well-conditioned inverse.
-    let d = jtj
-        .diagonal()
-        .map(|v| if v > 0.0 { 1.0 / v.sqrt() } else { 0.0 });
+    let d = jtj.diagonal().map(|v| if v > 0.0 { 1.0 / v.sqrt() } else { 0.0 });
     let dm = SMatrix::<f64, 8, 8>::from_diagonal(&d);
     let scaled = dm * jtj * dm;
     let (f_std, s_std) = match scaled.try_inverse() {
@@ -420,9 +411,7 @@ pub fn observability(
         }
         _ => (f64::INFINITY, f64::INFINITY),
     };
-    let poorly = !(f_std <= flag_per_px)
-        || !(s_std <= flag_per_px)
-        || planar_condition.is_some_and(|c| !(c < 1e8));
+    let poorly = !(f_std <= flag_per_px) || !(s_std <= flag_per_px) || planar_condition.is_some_and(|c| !(c < 1e8));
     Observability {
         focal_rel_std_per_px: f_std,
         scale_std_per_px: s_std,
@@ -451,11 +440,7 @@ pub fn solve_lines(
     // Normalise the sensor coordinates so the three entries of L are of one magnitude;
     // the focal length comes out in these units and is scaled back.
     let norm = (mm.iter().map(|m| m.norm_squared()).sum::<f64>() / mm.len() as f64).sqrt();
-    let norm = if norm > 0.0 && norm.is_finite() {
-        norm
-    } else {
-        1.0
-    };
+    let norm = if norm > 0.0 && norm.is_finite() { norm } else { 1.0 };
     let mm_n: Vec<Vector2<f64>> = mm.iter().map(|m| m / norm).collect();
 
     let (_, ext, _) = principal_axes(object_points);
@@ -478,11 +463,7 @@ pub fn solve_lines(
         }
     }
     let (sv, mut w) = smallest_right_singular(m.clone())?;
-    check_rank(
-        "the 9-unknown line-plane system",
-        &sv,
-        options.rank_threshold,
-    )?;
+    check_rank("the 9-unknown line-plane system", &sv, options.rank_threshold)?;
 
     if method == LineMethod::Paper {
         let (_, _, r_h) = recover_from_w(&w)?;
@@ -513,13 +494,7 @@ pub fn solve_lines(
             reason: e.to_string(),
         })?;
         w = (0..9)
-            .map(|k| {
-                if k == 4 {
-                    1.0
-                } else {
-                    x[if k < 4 { k } else { k - 1 }]
-                }
-            })
+            .map(|k| if k == 4 { 1.0 } else { x[if k < 4 { k } else { k - 1 }] })
             .collect();
     }
 
@@ -598,15 +573,8 @@ fn solve_planar(
         }
     }
     let (sv, v) = smallest_right_singular(m)?;
-    check_rank(
-        "the planar 6-unknown line-plane system",
-        &sv,
-        options.rank_threshold,
-    )?;
-    let (a, b) = (
-        Vector3::new(v[0], v[1], v[2]),
-        Vector3::new(v[3], v[4], v[5]),
-    );
+    check_rank("the planar 6-unknown line-plane system", &sv, options.rank_threshold)?;
+    let (a, b) = (Vector3::new(v[0], v[1], v[2]), Vector3::new(v[3], v[4], v[5]));
     // Row orthonormality of R: unknowns (u = 1/S², w = f², λ²).
     let sys = Matrix3::new(
         a.x * a.x,
@@ -623,12 +591,8 @@ fn solve_planar(
     let svd3 = sys.svd(false, false);
     let smax = svd3.singular_values.max();
     let smin = svd3.singular_values.min();
-    let condition = if smin > 0.0 {
-        smax / smin
-    } else {
-        f64::INFINITY
-    };
-    let sol = sys.lu().solve(&rhs);
+    let condition = if smin > 0.0 { smax / smin } else { f64::INFINITY };
+    let sol = sys.lu().solve(&rhs).filter(|_| condition < options.critical_condition);
     let Some(sol) = sol.filter(|s| s.iter().all(|v| v.is_finite())) else {
         return Err(Error::Degenerate {
             what: "planar line-plane solver",
@@ -695,11 +659,7 @@ mod tests {
     use super::*;
     use crate::scene::{Scene, SceneRng, TargetKind};
 
-    fn check_exact(
-        scene: &Scene,
-        est: &CameraEstimate,
-        tol: f64,
-    ) -> std::result::Result<(), String> {
+    fn check_exact(scene: &Scene, est: &CameraEstimate, tol: f64) -> std::result::Result<(), String> {
         let ef = (est.focal_mm() - scene.intrinsics.focal_mm).abs() / scene.intrinsics.focal_mm;
         let es = (est.scale() - scene.intrinsics.scale).abs() / scene.intrinsics.scale;
         let er = (est.ref_from_camera.rotation - scene.ref_from_camera.rotation).norm();
@@ -736,38 +696,38 @@ mod tests {
     fn paper_views_are_flagged_poorly_determined() {
         // No roll: f and S are poorly determined from the near-planar bolt (SPEC §3.1).
         let scene = Scene::paper_150().unwrap();
-        let est = solve_lines(
-            &scene.points,
-            &scene.pixels,
-            &scene.sensor,
-            &LineOptions::default(),
-        )
-        .unwrap();
+        let est = solve_lines(&scene.points, &scene.pixels, &scene.sensor, &LineOptions::default()).unwrap();
         let o = est.observability;
         assert!(o.poorly_determined, "{o:?}");
         // SPEC §3.2: f ±7.3 % at 0.25 px, i.e. ~0.29 per px.
-        assert!(
-            (o.focal_rel_std_per_px * 0.25 - 0.073).abs() < 0.01,
-            "{o:?}"
-        );
+        assert!((o.focal_rel_std_per_px * 0.25 - 0.073).abs() < 0.01, "{o:?}");
     }
 
     #[test]
     fn planar_exact_and_forced() {
         let mut rng = SceneRng::new(3);
         for _ in 0..50 {
-            let scene =
-                Scene::random(&mut rng, TargetKind::Planar, 8, (4.0, 50.0), (0.9, 1.1)).unwrap();
-            let est = solve_lines(
-                &scene.points,
-                &scene.pixels,
-                &scene.sensor,
-                &LineOptions::default(),
-            )
-            .unwrap();
+            let scene = Scene::random(&mut rng, TargetKind::Planar, 8, (4.0, 50.0), (0.9, 1.1)).unwrap();
+            let est = solve_lines(&scene.points, &scene.pixels, &scene.sensor, &LineOptions::default()).unwrap();
             assert_eq!(est.method, LineMethod::Planar);
             check_exact(&scene, &est, 1e-8).unwrap();
         }
+    }
+
+    #[test]
+    fn planar_critical_configuration_is_refused() {
+        // A planar target tilted about the image x axis only (SPEC §3.1).
+        let mut rng = SceneRng::new(9);
+        let pts: Vec<Vector3<f64>> = (0..8)
+            .map(|_| Vector3::new(rng.range(-5.0, 5.0), rng.range(-5.0, 5.0), 0.0))
+            .collect();
+        let pose = Pose::new(
+            crate::rotation::rot_z(0.6) * crate::rotation::rot_x(-2.6),
+            Vector3::new(3.0, -15.0, 30.0),
+        );
+        let scene = Scene::new(Sensor::paper(), Intrinsics::new(12.0, 1.04).unwrap(), pose, pts).unwrap();
+        let err = solve_lines(&scene.points, &scene.pixels, &scene.sensor, &LineOptions::default()).unwrap_err();
+        assert!(err.to_string().contains("critical configuration"), "{err}");
     }
 
     #[test]
@@ -780,14 +740,7 @@ mod tests {
             &LineOptions::default(),
         )
         .unwrap_err();
-        assert!(matches!(
-            err,
-            Error::TooFewPoints {
-                need: 6,
-                got: 5,
-                ..
-            }
-        ));
+        assert!(matches!(err, Error::TooFewPoints { need: 6, got: 5, .. }));
         assert!(err.to_string().contains("rank 7"));
     }
 
@@ -808,10 +761,7 @@ mod tests {
         xn[2].x = f64::NAN;
         assert!(matches!(
             solve_lines(p, &xn, s, &o),
-            Err(Error::NonFinite {
-                argument: "pixels",
-                ..
-            })
+            Err(Error::NonFinite { argument: "pixels", .. })
         ));
         let mut pn = p.clone();
         pn[1].z = f64::INFINITY;
@@ -831,16 +781,10 @@ mod tests {
         let line: Vec<Vector3<f64>> = (0..6)
             .map(|i| Vector3::new(f64::from(i), 2.0 * f64::from(i), 0.5))
             .collect();
-        assert!(matches!(
-            solve_lines(&line, x, s, &o),
-            Err(Error::Collinear { .. })
-        ));
+        assert!(matches!(solve_lines(&line, x, s, &o), Err(Error::Collinear { .. })));
         // Behind the camera: mirror the pixels through the centre (the same lines, the
         // camera turned around) is not enough; put the points behind by flipping depth.
-        let flipped = Pose::new(
-            scene.ref_from_camera.rotation,
-            scene.ref_from_camera.translation,
-        );
+        let flipped = Pose::new(scene.ref_from_camera.rotation, scene.ref_from_camera.translation);
         let behind: Vec<Vector3<f64>> = p
             .iter()
             .map(|q| {
@@ -867,32 +811,20 @@ mod tests {
             planar_threshold: 0.0,
             ..Default::default()
         };
-        let px = crate::camera::project_points(
-            &scene.sensor,
-            &scene.intrinsics,
-            &scene.ref_from_camera,
-            &flat,
-        )
-        .unwrap();
+        let px =
+            crate::camera::project_points(&scene.sensor, &scene.intrinsics, &scene.ref_from_camera, &flat).unwrap();
         assert!(matches!(
             solve_lines(&flat, &px, &scene.sensor, &opts),
             Err(Error::RankDeficient { .. })
         ));
         // r5 = 0: camera y axis orthogonal to {R}'s y axis.
         let pose = Pose::new(
-            crate::rotation::rot_z(std::f64::consts::FRAC_PI_2)
-                * crate::rotation::rot_x(std::f64::consts::PI),
+            crate::rotation::rot_z(std::f64::consts::FRAC_PI_2) * crate::rotation::rot_x(std::f64::consts::PI),
             Vector3::new(0.5, 0.2, 40.0),
         );
         let mut rng = SceneRng::new(1);
         let pts: Vec<Vector3<f64>> = (0..8)
-            .map(|_| {
-                Vector3::new(
-                    rng.range(-5.0, 5.0),
-                    rng.range(-5.0, 5.0),
-                    rng.range(-3.0, 3.0),
-                )
-            })
+            .map(|_| Vector3::new(rng.range(-5.0, 5.0), rng.range(-5.0, 5.0), rng.range(-3.0, 3.0)))
             .collect();
         let s2 = Scene::new(scene.sensor, scene.intrinsics, pose, pts).unwrap();
         let paper = LineOptions {

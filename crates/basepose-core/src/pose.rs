@@ -37,18 +37,11 @@ impl Pose {
 
     /// A pose from a rotation and a translation, trusted to be a rotation.
     pub fn new(rotation: Matrix3<f64>, translation: Vector3<f64>) -> Self {
-        Self {
-            rotation,
-            translation,
-        }
+        Self { rotation, translation }
     }
 
     /// A pose from a rotation and a translation, checked: finite, orthonormal, det +1.
-    pub fn try_new(
-        argument: &'static str,
-        rotation: Matrix3<f64>,
-        translation: Vector3<f64>,
-    ) -> Result<Self> {
+    pub fn try_new(argument: &'static str, rotation: Matrix3<f64>, translation: Vector3<f64>) -> Result<Self> {
         check_rotation(argument, &rotation, RIGID_TOLERANCE)?;
         check_finite(argument, translation.iter())?;
         Ok(Self::new(rotation, translation))
@@ -156,10 +149,8 @@ mod tests {
 
     #[test]
     fn compose_and_inverse() {
-        let a_from_b =
-            Pose::from_rotation_vector(Vector3::new(0.1, -0.4, 0.9), Vector3::new(1.0, 2.0, 3.0));
-        let b_from_c =
-            Pose::from_rotation_vector(Vector3::new(-0.3, 0.2, 0.1), Vector3::new(-1.0, 0.5, 0.0));
+        let a_from_b = Pose::from_rotation_vector(Vector3::new(0.1, -0.4, 0.9), Vector3::new(1.0, 2.0, 3.0));
+        let b_from_c = Pose::from_rotation_vector(Vector3::new(-0.3, 0.2, 0.1), Vector3::new(-1.0, 0.5, 0.0));
         let a_from_c = a_from_b * b_from_c;
         let p_c = Vector3::new(0.3, -0.7, 2.0);
         assert_relative_eq!(
@@ -183,22 +174,14 @@ mod tests {
 
     #[test]
     fn from_matrix_validates() {
-        let p =
-            Pose::from_rotation_vector(Vector3::new(0.1, 0.2, 0.3), Vector3::new(1.0, 2.0, 3.0));
+        let p = Pose::from_rotation_vector(Vector3::new(0.1, 0.2, 0.3), Vector3::new(1.0, 2.0, 3.0));
         let m = p.to_matrix();
-        assert_relative_eq!(
-            Pose::from_matrix("pose", &m).unwrap().to_matrix(),
-            m,
-            epsilon = 0.0
-        );
+        assert_relative_eq!(Pose::from_matrix("pose", &m).unwrap().to_matrix(), m, epsilon = 0.0);
         let mut bad = m;
         bad[(3, 0)] = 0.5;
         assert!(matches!(
             Pose::from_matrix("pose", &bad),
-            Err(Error::NotRigid {
-                argument: "pose",
-                ..
-            })
+            Err(Error::NotRigid { argument: "pose", .. })
         ));
         let mut scaled = m;
         scaled[(0, 0)] *= 2.0;
@@ -208,9 +191,6 @@ mod tests {
         ));
         let mut nan = m;
         nan[(1, 3)] = f64::NAN;
-        assert!(matches!(
-            Pose::from_matrix("pose", &nan),
-            Err(Error::NonFinite { .. })
-        ));
+        assert!(matches!(Pose::from_matrix("pose", &nan), Err(Error::NonFinite { .. })));
     }
 }

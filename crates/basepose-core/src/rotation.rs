@@ -82,9 +82,7 @@ pub fn rot_z(a: f64) -> Matrix3<f64> {
 ///
 /// β is in [0, π]. At β = 0 or π only α ± γ is defined; then γ = 0 and α takes the rest.
 pub fn euler_zyz(r: &Matrix3<f64>) -> [f64; 3] {
-    let beta = (r[(2, 0)].powi(2) + r[(2, 1)].powi(2))
-        .sqrt()
-        .atan2(r[(2, 2)]);
+    let beta = (r[(2, 0)].powi(2) + r[(2, 1)].powi(2)).sqrt().atan2(r[(2, 2)]);
     if beta.sin().abs() < 1e-12 {
         // Gimbal lock: R = Rz(α ± γ) up to the β flip.
         if r[(2, 2)] > 0.0 {
@@ -178,13 +176,7 @@ pub fn log_so3(r: &Matrix3<f64>) -> Vector3<f64> {
 pub fn rotation_angle(r: &Matrix3<f64>) -> f64 {
     // acos loses precision near 0; use atan2 of |axis·sin| and cos.
     let c = ((r.trace() - 1.0) / 2.0).clamp(-1.0, 1.0);
-    let s = Vector3::new(
-        r[(2, 1)] - r[(1, 2)],
-        r[(0, 2)] - r[(2, 0)],
-        r[(1, 0)] - r[(0, 1)],
-    )
-    .norm()
-        / 2.0;
+    let s = Vector3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]).norm() / 2.0;
     s.atan2(c)
 }
 
@@ -232,20 +224,14 @@ mod tests {
         assert!(nearest_rotation(&Matrix3::zeros()).is_err());
         let mut bad = r;
         bad[(0, 0)] = f64::NAN;
-        assert!(matches!(
-            nearest_rotation(&bad),
-            Err(Error::NonFinite { .. })
-        ));
+        assert!(matches!(nearest_rotation(&bad), Err(Error::NonFinite { .. })));
     }
 
     #[test]
     fn check_rotation_rejects_reflection_and_scale() {
         let mut m = Matrix3::identity();
         m[(2, 2)] = -1.0;
-        assert!(matches!(
-            check_rotation("r", &m, 1e-9),
-            Err(Error::NotRigid { .. })
-        ));
+        assert!(matches!(check_rotation("r", &m, 1e-9), Err(Error::NotRigid { .. })));
         assert!(check_rotation("r", &(Matrix3::identity() * 1.01), 1e-9).is_err());
     }
 

@@ -34,10 +34,7 @@ pub const PAPER_FOCAL_MM: f64 = 17.5;
 
 /// The paper's bolt vertices as vectors (cm).
 pub fn paper_bolt() -> Vec<Vector3<f64>> {
-    PAPER_BOLT_CM
-        .iter()
-        .map(|p| Vector3::new(p[0], p[1], p[2]))
-        .collect()
+    PAPER_BOLT_CM.iter().map(|p| Vector3::new(p[0], p[1], p[2])).collect()
 }
 
 /// `ref_from_camera` of a paper view: `R = Rx(−angle)`, camera centre as listed.
@@ -175,19 +172,13 @@ impl Scene {
             let points: Vec<Vector3<f64>> = (0..n)
                 .map(|_| {
                     let local = match kind {
-                        TargetKind::General => Vector3::new(
-                            rng.range(-5.0, 5.0),
-                            rng.range(-5.0, 5.0),
-                            rng.range(-5.0, 5.0),
-                        ),
-                        TargetKind::Planar => {
-                            Vector3::new(rng.range(-5.0, 5.0), rng.range(-5.0, 5.0), 0.0)
+                        TargetKind::General => {
+                            Vector3::new(rng.range(-5.0, 5.0), rng.range(-5.0, 5.0), rng.range(-5.0, 5.0))
                         }
-                        TargetKind::NearPlanar => Vector3::new(
-                            rng.range(-5.0, 5.0),
-                            rng.range(-5.0, 5.0),
-                            rng.range(-0.1, 0.1),
-                        ),
+                        TargetKind::Planar => Vector3::new(rng.range(-5.0, 5.0), rng.range(-5.0, 5.0), 0.0),
+                        TargetKind::NearPlanar => {
+                            Vector3::new(rng.range(-5.0, 5.0), rng.range(-5.0, 5.0), rng.range(-0.1, 0.1))
+                        }
                     };
                     target_rot * local
                 })

@@ -1,1 +1,22 @@
+//! Python bindings of basepose: a thin layer that converts arguments, calls
+//! `basepose-core` and converts results. One binding file per core module; this module
+//! only registers them.
 
+mod camera;
+mod convert;
+mod errors;
+mod lines;
+mod rotation;
+
+use pyo3::prelude::*;
+
+/// The compiled core of the `basepose` package.
+#[pymodule]
+fn _basepose(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    errors::register(m)?;
+    camera::register(m)?;
+    lines::register(m)?;
+    rotation::register(m)?;
+    Ok(())
+}

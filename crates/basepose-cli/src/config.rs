@@ -1,0 +1,214 @@
+//! The config file schema (TOML, or JSON by extension). Every field is documented in
+//! `docs/config.md`; unknown keys are errors that name the key and the file.
+
+use std::path::Path;
+
+use basepose_core::{Distortion, Intrinsics, Sensor};
+use nalgebra::{Matrix3, Vector3};
+use serde::Deserialize;
+
+use crate::fail::{Fail, FailExt};
+
+/// The whole config.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// The camera.
+    pub camera: CameraConfig,
+    /// The target object.
+    pub target: TargetConfig,
+    /// Solver choices.
+    #[serde(default)]
+    pub solver: SolverConfig,
+}
+
+/// `[camera]`: the sensor form (width, height, dx, dy, optional cx, cy) and optional
+/// intrinsics (focal_mm, scale or an OpenCV K) and distortion.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraConfig {
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// Horizontal pixel pitch, mm per pixel.
+    pub dx: f64,
+    /// Vertical pixel pitch, mm per pixel.
+    pub dy: f64,
+    /// Image centre column in pixels (default (width − 1)/2).
+    pub cx: Option<f64>,
+    /// Image centre row in pixels (default (height − 1)/2).
+    pub cy: Option<f64>,
+    /// Effective focal length in mm, when known.
+    pub focal_mm: Option<f64>,
+    /// Horizontal scale factor S, when known.
+    pub scale: Option<f64>,
+    /// An OpenCV-style 3×3 K instead of focal_mm/scale/cx/cy.
+    #[serde(rename = "K")]
+    pub k: Option<[[f64; 3]; 3]>,
+    /// Distortion coefficients (k1, k2, p1, p2, k3), OpenCV order; up to five.
+    pub distortion: Option<Vec<f64>>,
+}
+
+/// Length units of the target points.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+pub enum Units {
+    /// Metres.
+    #[serde(rename = "m")]
+    Metre,
+    /// Centimetres.
+    #[serde(rename = "cm")]
+    Centimetre,
+    /// Millimetres.
+    #[serde(rename = "mm")]
+    Millimetre,
+}
+
+impl Units {
+    /// The unit's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Units::Metre => "m",
+            Units::Centimetre => "cm",
+            Units::Millimetre => "mm",
+        }
+    }
+}
+
+/// `[target]`: the feature points in the reference frame and their unit.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TargetConfig {
+    /// Length unit of `points` (and of every translation printed): "m", "cm" or "mm".
+    pub units: Units,
+    /// Feature points (N × 3) in {R}, in cyclic order around the outline for polygons.
+    pub points: Vec<[f64; 3]>,
+}
+
+/// `[solver]`: choices of the estimation.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolverConfig {
+    /// Linear form: "homogeneous" (default), "paper" or "planar".
+    pub method: Option<String>,
+}
+
+impl Config {
+    /// Loads a config from a TOML or JSON (by extension `.json`) file.
+    pub fn load(path: &Path) -> Result<Self, Fail> {
+        let text = std::fs::read_to_string(path).usage(format!("cannot read config {}", path.display()))?;
+        let is_json = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
+        let cfg: Config = if is_json {
+            serde_json::from_str(&text).map_err(|e| Fail::usage(format!("config {}: {e}", path.display())))?
+        } else {
+            toml::from_str(&text)
+                .map_err(|e| Fail::usage(format!("config {}: {}", path.display(), one_line(&e.to_string()))))?
+        };
+        cfg.validate(path)?;
+        Ok(cfg)
+    }
+
+    fn validate(&self, path: &Path) -> Result<(), Fail> {
+        self.sensor()
+            .map_err(|e| Fail::usage(format!("config {}: [camera]: {e}", path.display())))?;
+        self.known_intrinsics()
+            .map_err(|e| Fail::usage(format!("config {}: [camera]: {e}", path.display())))?;
+        for (i, p) in self.target.points.iter().enumerate() {
+            if p.iter().any(|v| !v.is_finite()) {
+                return Err(Fail::usage(format!(
+                    "config {}: target.points[{i}] is not finite",
+                    path.display()
+                )));
+            }
+        }
+        if let Some(m) = &self.solver.method {
+            m.parse::<basepose_core::LineMethod>()
+                .map_err(|e| Fail::usage(format!("config {}: solver.method: {e}", path.display())))?;
+        }
+        Ok(())
+    }
+
+    /// The sensor, with K's principal point when a K is given.
+    pub fn sensor(&self) -> basepose_core::Result<Sensor> {
+        let c = &self.camera;
+        let base = Sensor::new(c.width, c.height, c.dx, c.dy)?;
+        let s = Sensor::with_centre(
+            c.width,
+            c.height,
+            c.dx,
+            c.dy,
+            c.cx.unwrap_or(base.cx),
+            c.cy.unwrap_or(base.cy),
+        )?;
+        match self.k_matrix() {
+            Some(k) => Ok(Intrinsics::from_k(&k, &s)?.1),
+            None => Ok(s),
+        }
+    }
+
+    fn k_matrix(&self) -> Option<Matrix3<f64>> {
+        self.camera.k.map(|k| Matrix3::from_fn(|i, j| k[i][j]))
+    }
+
+    /// The distortion model (zero when absent).
+    pub fn distortion(&self) -> basepose_core::Result<Distortion> {
+        match &self.camera.distortion {
+            Some(d) => Distortion::from_opencv(d),
+            None => Ok(Distortion::default()),
+        }
+    }
+
+    /// The known intrinsics, when the config gives focal_mm and scale (or K).
+    pub fn known_intrinsics(&self) -> basepose_core::Result<Option<Intrinsics>> {
+        let d = self.distortion()?;
+        if let Some(k) = self.k_matrix() {
+            let s = self.sensor_without_k()?;
+            return Ok(Some(Intrinsics::from_k(&k, &s)?.0.with_distortion(d)));
+        }
+        match (self.camera.focal_mm, self.camera.scale) {
+            (Some(f), s) => Ok(Some(Intrinsics::new(f, s.unwrap_or(1.0))?.with_distortion(d))),
+            (None, Some(_)) => Err(basepose_core::Error::InvalidValue {
+                argument: "scale",
+                value: f64::NAN,
+                reason: "given without focal_mm",
+            }),
+            (None, None) => Ok(None),
+        }
+    }
+
+    fn sensor_without_k(&self) -> basepose_core::Result<Sensor> {
+        let c = &self.camera;
+        Sensor::new(c.width, c.height, c.dx, c.dy)
+    }
+
+    /// The target points as vectors (in the target's unit).
+    pub fn points(&self) -> Vec<Vector3<f64>> {
+        self.target
+            .points
+            .iter()
+            .map(|p| Vector3::new(p[0], p[1], p[2]))
+            .collect()
+    }
+
+    /// The solver options.
+    pub fn line_options(&self) -> basepose_core::LineOptions {
+        let method = self
+            .solver
+            .method
+            .as_deref()
+            .and_then(|m| m.parse().ok())
+            .unwrap_or_default();
+        basepose_core::LineOptions {
+            method,
+            ..Default::default()
+        }
+    }
+}
+
+fn one_line(s: &str) -> String {
+    s.lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join(" ")
+}

@@ -1,0 +1,85 @@
+//! Presentation: JSON documents and short human tables of results.
+
+use basepose_core::lines::CameraEstimate;
+use basepose_core::rotation::{euler_zyz, quat_xyzw, rpy};
+use serde_json::{json, Value};
+
+/// Output format of every command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    /// A short human-readable table.
+    Human,
+    /// One JSON document on stdout.
+    Json,
+}
+
+fn mat_rows<const R: usize, const C: usize>(m: &nalgebra::SMatrix<f64, R, C>) -> Value {
+    Value::Array(
+        (0..R)
+            .map(|i| Value::Array((0..C).map(|j| json!(m[(i, j)])).collect()))
+            .collect(),
+    )
+}
+
+/// The JSON form of a camera estimate (translation in `units`).
+pub fn estimate_json(est: &CameraEstimate, units: &str) -> Value {
+    let p = &est.ref_from_camera;
+    let zyz = euler_zyz(&p.rotation);
+    let rpy = rpy(&p.rotation);
+    let o = &est.observability;
+    json!({
+        "focal_mm": est.intrinsics.focal_mm,
+        "scale": est.intrinsics.scale,
+        "ref_from_camera": mat_rows(&p.to_matrix()),
+        "rotation": mat_rows(&p.rotation),
+        "camera_centre": [p.translation.x, p.translation.y, p.translation.z],
+        "units": units,
+        "quat_xyzw": quat_xyzw(&p.rotation),
+        "euler_zyz_deg": zyz.map(f64::to_degrees),
+        "rpy_deg": rpy.map(f64::to_degrees),
+        "rms_px": est.rms_px,
+        "method": est.method.name(),
+        "singular_values": est.singular_values,
+        "observability": {
+            "focal_rel_std_per_px": finite_or_null(o.focal_rel_std_per_px),
+            "scale_std_per_px": finite_or_null(o.scale_std_per_px),
+            "planar_condition": o.planar_condition.map(finite_or_null),
+            "poorly_determined": o.poorly_determined,
+        },
+        "covariance": est.covariance.as_ref().map(mat_rows),
+    })
+}
+
+/// JSON has no infinity: an unbounded figure is written as null.
+pub fn finite_or_null(v: f64) -> Value {
+    if v.is_finite() {
+        json!(v)
+    } else {
+        Value::Null
+    }
+}
+
+/// The human table of a camera estimate.
+pub fn estimate_table(est: &CameraEstimate, units: &str) -> String {
+    let p = &est.ref_from_camera;
+    let t = p.translation;
+    let [a, b, g] = euler_zyz(&p.rotation).map(f64::to_degrees);
+    let o = &est.observability;
+    let mut s = String::new();
+    s += &format!("method            {}\n", est.method.name());
+    s += &format!("focal length      {:.4} mm\n", est.intrinsics.focal_mm);
+    s += &format!("scale factor S    {:.5}\n", est.intrinsics.scale);
+    s += &format!("camera centre     ({:.4}, {:.4}, {:.4}) {units}\n", t.x, t.y, t.z);
+    s += &format!("Z-Y-Z angles      ({a:.3}, {b:.3}, {g:.3}) deg\n");
+    s += &format!("reprojection RMS  {:.4} px\n", est.rms_px);
+    s += &format!(
+        "f observability   ±{:.2} % per px of noise{}\n",
+        100.0 * o.focal_rel_std_per_px,
+        if o.poorly_determined {
+            "  (poorly determined from this view: fix f and S, or use more views)"
+        } else {
+            ""
+        }
+    );
+    s
+}

@@ -1,0 +1,249 @@
+//! Bindings of `basepose_core::camera` and the camera estimate: `Sensor`,
+//! `CameraEstimate`, `project_points`, `intrinsics_from_K`.
+
+use basepose_core::camera::{self, Distortion, Intrinsics};
+use basepose_core::lines::CameraEstimate as CoreEstimate;
+use numpy::PyArray2;
+use pyo3::prelude::*;
+
+use crate::convert::{mat3, points2_to_array, points3, pose, to_array, to_array1, vector};
+use crate::errors::IntoPy;
+
+/// The pixel grid: width x height pixels, pixel pitch dx, dy in mm/px, image centre
+/// (cx, cy) in pixels (default: the grid centre ((width-1)/2, (height-1)/2)). Pixel
+/// convention: the centre of the pixel in column c, row r is at (c, r), as in OpenCV.
+#[pyclass(name = "Sensor", module = "basepose", frozen, eq)]
+#[derive(Debug, Clone, PartialEq)]
+pub struct PySensor {
+    pub inner: camera::Sensor,
+}
+
+#[pymethods]
+impl PySensor {
+    #[new]
+    #[pyo3(signature = (width, height, dx, dy, cx=None, cy=None))]
+    fn new(width: i64, height: i64, dx: f64, dy: f64, cx: Option<f64>, cy: Option<f64>) -> PyResult<Self> {
+        let w = u32::try_from(width)
+            .map_err(|_| crate::errors::invalid("width", format!("must be a positive pixel count, got {width}")))?;
+        let h = u32::try_from(height)
+            .map_err(|_| crate::errors::invalid("height", format!("must be a positive pixel count, got {height}")))?;
+        let base = camera::Sensor::new(w, h, dx, dy).py_err()?;
+        let inner = camera::Sensor::with_centre(w, h, dx, dy, cx.unwrap_or(base.cx), cy.unwrap_or(base.cy)).py_err()?;
+        Ok(Self { inner })
+    }
+
+    /// The paper's camera: 768 x 494, dx = 0.0085 mm, dy = 0.0098 mm, centre (384, 247).
+    #[staticmethod]
+    fn paper() -> Self {
+        Self {
+            inner: camera::Sensor::paper(),
+        }
+    }
+
+    /// Width in pixels.
+    #[getter]
+    fn width(&self) -> u32 {
+        self.inner.width
+    }
+    /// Height in pixels.
+    #[getter]
+    fn height(&self) -> u32 {
+        self.inner.height
+    }
+    /// Horizontal pixel pitch (mm/px).
+    #[getter]
+    fn dx(&self) -> f64 {
+        self.inner.dx
+    }
+    /// Vertical pixel pitch (mm/px).
+    #[getter]
+    fn dy(&self) -> f64 {
+        self.inner.dy
+    }
+    /// Image centre column (px).
+    #[getter]
+    fn cx(&self) -> f64 {
+        self.inner.cx
+    }
+    /// Image centre row (px).
+    #[getter]
+    fn cy(&self) -> f64 {
+        self.inner.cy
+    }
+
+    /// The pinhole matrix K = [[S f/dx, 0, cx], [0, f/dy, cy], [0, 0, 1]] (3x3).
+    #[pyo3(name = "K")]
+    fn k<'py>(&self, py: Python<'py>, focal_mm: f64, scale: f64) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let i = Intrinsics::new(focal_mm, scale).py_err()?;
+        Ok(to_array(py, &i.k_matrix(&self.inner)))
+    }
+
+    fn __repr__(&self) -> String {
+        let s = &self.inner;
+        format!(
+            "Sensor(width={}, height={}, dx={}, dy={}, cx={}, cy={})",
+            s.width, s.height, s.dx, s.dy, s.cx, s.cy
+        )
+    }
+}
+
+/// Reads an optional distortion argument: None or up to 5 OpenCV coefficients.
+pub fn distortion_arg(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Distortion> {
+    match obj {
+        None => Ok(Distortion::default()),
+        Some(o) if o.is_none() => Ok(Distortion::default()),
+        Some(o) => {
+            let v = vector(o, "distortion", None)?;
+            Distortion::from_opencv(&v).py_err()
+        }
+    }
+}
+
+/// The intrinsics (focal_mm, scale, sensor-with-K's-centre) of an OpenCV-style K for a
+/// sensor's pixel pitch: f = K[1,1] dy, S = K[0,0] dx / f.
+#[pyfunction]
+#[pyo3(name = "intrinsics_from_K", signature = (K, sensor))]
+#[allow(non_snake_case)]
+fn intrinsics_from_k(K: &Bound<'_, PyAny>, sensor: &PySensor) -> PyResult<(f64, f64, PySensor)> {
+    let k = mat3(K, "K")?;
+    let (i, s) = Intrinsics::from_k(&k, &sensor.inner).py_err()?;
+    Ok((i.focal_mm, i.scale, PySensor { inner: s }))
+}
+
+/// Projects object points (N, 3) in the reference frame through `pose` (= ref_from_camera,
+/// 4x4) to pixels (N, 2). Raises DegenerateError for a point behind the camera.
+#[pyfunction]
+#[pyo3(signature = (object_points, sensor, focal_mm, scale, pose, *, distortion=None))]
+fn project_points<'py>(
+    py: Python<'py>,
+    object_points: &Bound<'py, PyAny>,
+    sensor: &PySensor,
+    focal_mm: f64,
+    scale: f64,
+    pose: &Bound<'py, PyAny>,
+    distortion: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let pts = points3(object_points, "object_points")?;
+    let p = self::pose(pose, "pose")?;
+    let intr = Intrinsics::new(focal_mm, scale)
+        .py_err()?
+        .with_distortion(distortion_arg(distortion)?);
+    let px = camera::project_points(&sensor.inner, &intr, &p, &pts).py_err()?;
+    Ok(points2_to_array(py, &px))
+}
+
+/// A camera estimate: focal length (mm), scale factor S, pose ref_from_camera (the camera
+/// axes in {R} as rotation columns, the camera centre in {R} as translation), the RMS
+/// reprojection distance (px), and how well this view determines f and S.
+#[pyclass(name = "CameraEstimate", module = "basepose", frozen)]
+#[derive(Debug, Clone)]
+pub struct PyCameraEstimate {
+    pub inner: CoreEstimate,
+    pub sensor: camera::Sensor,
+}
+
+#[pymethods]
+impl PyCameraEstimate {
+    /// Effective focal length in mm.
+    #[getter]
+    fn focal_mm(&self) -> f64 {
+        self.inner.intrinsics.focal_mm
+    }
+    /// Horizontal scale factor S.
+    #[getter]
+    fn scale(&self) -> f64 {
+        self.inner.intrinsics.scale
+    }
+    /// Rotation (3x3): the camera axes in {R} (columns).
+    #[getter]
+    fn rotation<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        to_array(py, &self.inner.ref_from_camera.rotation)
+    }
+    /// Translation (3,): the camera centre in {R}, in the unit of the object points.
+    #[getter]
+    fn translation<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
+        to_array1(py, self.inner.ref_from_camera.translation.as_slice())
+    }
+    /// The pose ref_from_camera (4x4, the paper's ^R H_C).
+    #[getter]
+    fn pose<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        to_array(py, &self.inner.ref_from_camera.to_matrix())
+    }
+    /// The pinhole matrix K (3x3) of the estimate on its sensor.
+    #[getter(K)]
+    fn k<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        to_array(py, &self.inner.intrinsics.k_matrix(&self.sensor))
+    }
+    /// Distortion coefficients (k1, k2, p1, p2, k3), OpenCV order.
+    #[getter]
+    fn distortion<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
+        to_array1(py, &self.inner.intrinsics.distortion.to_opencv())
+    }
+    /// Root-mean-square reprojection distance in pixels.
+    #[getter]
+    fn rms_px(&self) -> f64 {
+        self.inner.rms_px
+    }
+    /// Covariance (8x8) of (f, S, dtheta_x, dtheta_y, dtheta_z, Tx, Ty, Tz) with
+    /// R = exp([dtheta]x) R_hat; None for the linear solver.
+    #[getter]
+    fn covariance<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
+        self.inner.covariance.as_ref().map(|c| to_array(py, c))
+    }
+    /// Standard deviations (8,) (square root of the covariance diagonal); None without one.
+    #[getter]
+    fn std<'py>(&self, py: Python<'py>) -> Option<Bound<'py, numpy::PyArray1<f64>>> {
+        self.inner.covariance.as_ref().map(|c| {
+            let d: Vec<f64> = c.diagonal().iter().map(|v| v.max(0.0).sqrt()).collect();
+            to_array1(py, &d)
+        })
+    }
+    /// Singular values of the line-plane constraint matrix, descending.
+    #[getter]
+    fn singular_values<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
+        to_array1(py, &self.inner.singular_values)
+    }
+    /// The linear form used: "homogeneous", "paper" or "planar".
+    #[getter]
+    fn method(&self) -> &'static str {
+        self.inner.method.name()
+    }
+    /// Predicted relative std of f per pixel of noise (multiply by sigma_px).
+    #[getter]
+    fn focal_rel_std_per_px(&self) -> f64 {
+        self.inner.observability.focal_rel_std_per_px
+    }
+    /// Predicted std of S per pixel of noise.
+    #[getter]
+    fn scale_std_per_px(&self) -> f64 {
+        self.inner.observability.scale_std_per_px
+    }
+    /// Condition number of the planar variant's (1/S^2, f^2, lambda^2) system, or None.
+    #[getter]
+    fn planar_condition(&self) -> Option<f64> {
+        self.inner.observability.planar_condition
+    }
+    /// True when f and S are poorly determined from this single view (e.g. the critical
+    /// configuration: a (near-)planar target tilted about an image axis only).
+    #[getter]
+    fn poorly_determined(&self) -> bool {
+        self.inner.observability.poorly_determined
+    }
+
+    fn __repr__(&self) -> String {
+        let t = self.inner.ref_from_camera.translation;
+        format!(
+            "CameraEstimate(focal_mm={:.6}, scale={:.6}, translation=[{:.6}, {:.6}, {:.6}], rms_px={:.3e}, method={:?})",
+            self.inner.intrinsics.focal_mm, self.inner.intrinsics.scale, t.x, t.y, t.z, self.inner.rms_px, self.inner.method.name()
+        )
+    }
+}
+
+/// Registers the classes and functions on the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PySensor>()?;
+    m.add_class::<PyCameraEstimate>()?;
+    m.add_function(wrap_pyfunction!(project_points, m)?)?;
+    m.add_function(wrap_pyfunction!(intrinsics_from_k, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,128 @@
+//! The one numpy conversion module. Inputs are accepted as anything `numpy.asarray` takes
+//! (lists, C- or Fortran-ordered or strided arrays, float32, ints) and converted to float64;
+//! a wrong shape or a NaN/inf raises `InvalidInputError` naming the argument.
+
+use nalgebra::{Matrix3, Matrix4, Vector2, Vector3};
+use numpy::ndarray::Array2;
+use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLikeDyn, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+
+use crate::errors::invalid;
+
+/// A float64 array view of `obj` with its shape, or a `TypeError`/`InvalidInputError`.
+fn as_f64<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<PyArrayLikeDyn<'py, f64, AllowTypeChange>> {
+    obj.extract::<PyArrayLikeDyn<'py, f64, AllowTypeChange>>()
+        .map_err(|e| pyo3::exceptions::PyTypeError::new_err(format!("{name}: expected an array of numbers ({e})")))
+}
+
+fn shape_str(shape: &[usize]) -> String {
+    let inner: Vec<String> = shape.iter().map(|s| s.to_string()).collect();
+    if inner.len() == 1 {
+        format!("({},)", inner[0])
+    } else {
+        format!("({})", inner.join(", "))
+    }
+}
+
+/// Reads a (rows, cols) float64 array (rows free when `rows` is None), checking finiteness.
+pub fn matrix(obj: &Bound<'_, PyAny>, name: &str, rows: Option<usize>, cols: usize) -> PyResult<(usize, Vec<f64>)> {
+    let arr = as_f64(obj, name)?;
+    let shape = arr.shape().to_vec();
+    let want = match rows {
+        Some(r) => format!("({r}, {cols})"),
+        None => format!("(N, {cols})"),
+    };
+    if shape.len() != 2 || shape[1] != cols || rows.is_some_and(|r| r != shape[0]) {
+        return Err(invalid(
+            name,
+            format!("has shape {}, expected {want}", shape_str(&shape)),
+        ));
+    }
+    let view = arr.as_array();
+    let mut out = Vec::with_capacity(shape[0] * cols);
+    for (i, v) in view.iter().enumerate() {
+        if !v.is_finite() {
+            return Err(invalid(name, format!("has a non-finite value ({v}) at flat index {i}")));
+        }
+        out.push(*v);
+    }
+    Ok((shape[0], out))
+}
+
+/// Reads a 1-D float64 array of length `len` (any length when None).
+pub fn vector(obj: &Bound<'_, PyAny>, name: &str, len: Option<usize>) -> PyResult<Vec<f64>> {
+    let arr = as_f64(obj, name)?;
+    let shape = arr.shape().to_vec();
+    if shape.len() != 1 || len.is_some_and(|l| l != shape[0]) {
+        let want = len.map_or("(N,)".to_string(), |l| format!("({l},)"));
+        return Err(invalid(
+            name,
+            format!("has shape {}, expected {want}", shape_str(&shape)),
+        ));
+    }
+    let out: Vec<f64> = arr.as_array().iter().copied().collect();
+    if let Some((i, v)) = out.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(invalid(name, format!("has a non-finite value ({v}) at index {i}")));
+    }
+    Ok(out)
+}
+
+/// An (N, 3) array as points.
+pub fn points3(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<Vector3<f64>>> {
+    let (n, v) = matrix(obj, name, None, 3)?;
+    Ok((0..n)
+        .map(|i| Vector3::new(v[3 * i], v[3 * i + 1], v[3 * i + 2]))
+        .collect())
+}
+
+/// An (N, 2) array as pixels.
+pub fn points2(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<Vector2<f64>>> {
+    let (n, v) = matrix(obj, name, None, 2)?;
+    Ok((0..n).map(|i| Vector2::new(v[2 * i], v[2 * i + 1])).collect())
+}
+
+/// A 3×3 array.
+pub fn mat3(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Matrix3<f64>> {
+    let (_, v) = matrix(obj, name, Some(3), 3)?;
+    Ok(Matrix3::from_row_slice(&v))
+}
+
+/// A 4×4 array.
+pub fn mat4(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Matrix4<f64>> {
+    let (_, v) = matrix(obj, name, Some(4), 4)?;
+    Ok(Matrix4::from_row_slice(&v))
+}
+
+/// A 4×4 array validated as a rigid pose.
+pub fn pose(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<basepose_core::Pose> {
+    let m = mat4(obj, name)?;
+    basepose_core::Pose::from_matrix(name, &m).map_err(crate::errors::to_py)
+}
+
+/// A nalgebra matrix as a new numpy array.
+pub fn to_array<'py, const R: usize, const C: usize>(
+    py: Python<'py>,
+    m: &nalgebra::SMatrix<f64, R, C>,
+) -> Bound<'py, PyArray2<f64>> {
+    Array2::from_shape_fn((R, C), |(i, j)| m[(i, j)]).into_pyarray(py)
+}
+
+/// A list of 2-vectors as an (N, 2) array.
+pub fn points2_to_array<'py>(py: Python<'py>, pts: &[Vector2<f64>]) -> Bound<'py, PyArray2<f64>> {
+    Array2::from_shape_fn((pts.len(), 2), |(i, j)| pts[i][j]).into_pyarray(py)
+}
+
+/// A slice as a 1-D array.
+pub fn to_array1<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
+    PyArray1::from_slice(py, v)
+}
+
+/// Checks named scalars for NaN/inf.
+pub fn finite(values: &[(&str, f64)]) -> PyResult<()> {
+    for (name, v) in values {
+        if !v.is_finite() {
+            return Err(invalid(name, format!("must be finite, got {v}")));
+        }
+    }
+    Ok(())
+}
