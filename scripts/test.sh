@@ -30,3 +30,6 @@ VIRTUAL_ENV="$PWD/.venv" PATH="$PWD/.venv/bin:$PATH" \
 
 step "pytest"
 .venv/bin/python -m pytest -q crates/basepose-py/tests
+
+step "stubs checked against the built module (mypy.stubtest)"
+.venv/bin/python -m mypy.stubtest basepose._basepose --allowlist crates/basepose-py/stubtest-allowlist.txt

@@ -11,6 +11,7 @@
 
 pub mod camera;
 pub mod error;
+pub mod interop;
 pub mod lines;
 pub mod pose;
 pub mod rotation;

@@ -5,6 +5,7 @@
 mod camera;
 mod convert;
 mod errors;
+mod interop;
 mod lines;
 mod rotation;
 
@@ -17,6 +18,7 @@ fn _basepose(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     camera::register(m)?;
     lines::register(m)?;
+    interop::register(m)?;
     rotation::register(m)?;
     Ok(())
 }
