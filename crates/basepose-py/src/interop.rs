@@ -7,6 +7,9 @@ use pyo3::prelude::*;
 use crate::convert::{pose as pose_arg, to_array, to_array1, vector};
 use crate::errors::IntoPy;
 
+/// Two 1-D arrays.
+type Pair<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+
 fn three(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<[f64; 3]> {
     let v = vector(obj, name, Some(3))?;
     Ok([v[0], v[1], v[2]])
@@ -29,7 +32,7 @@ fn ref_from_camera_from_rvec_tvec<'py>(
 fn rvec_tvec_from_ref_from_camera<'py>(
     py: Python<'py>,
     ref_from_camera: &Bound<'py, PyAny>,
-) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+) -> PyResult<Pair<'py>> {
     let p = pose_arg(ref_from_camera, "ref_from_camera")?;
     let (r, t) = interop::rvec_tvec_from_ref_from_camera(&p);
     Ok((to_array1(py, &r), to_array1(py, &t)))
@@ -52,7 +55,7 @@ fn pose_from_position_quat_xyzw<'py>(
 fn position_quat_xyzw_from_pose<'py>(
     py: Python<'py>,
     pose: &Bound<'py, PyAny>,
-) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+) -> PyResult<Pair<'py>> {
     let p = pose_arg(pose, "pose")?;
     let (t, q) = interop::position_quat_xyzw_from_pose(&p);
     Ok((to_array1(py, &t), to_array1(py, &q)))
