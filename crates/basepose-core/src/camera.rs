@@ -425,6 +425,27 @@ pub fn project_with_jacobian(
     ref_from_camera: &Pose,
     point_in_ref: &Vector3<f64>,
 ) -> Option<(Vector2<f64>, SMatrix<f64, 2, 8>)> {
+    project_with_full_jacobian(sensor, intr, ref_from_camera, point_in_ref)
+        .map(|(px, j)| (px, j.fixed_columns::<8>(0).into_owned()))
+}
+
+/// Number of parameters of the full camera model: f, S, δθ (3), T (3), k1, k2, p1, p2, k3.
+pub const FULL_PARAMETERS: usize = 13;
+
+/// The 2×13 Jacobian of one projected pixel with respect to
+/// `(f, S, δθx, δθy, δθz, Tx, Ty, Tz, k1, k2, p1, p2, k3)`: the columns of
+/// [`project_with_jacobian`] followed by the distortion coefficients in OpenCV's order.
+/// Returns `None` when the point is behind the camera.
+///
+/// Distortion columns, with `(x, y)` the normalised point and `r² = x² + y²`:
+/// `∂(x_d, y_d)/∂k1 = r²(x, y)`, `/∂k2 = r⁴(x, y)`, `/∂k3 = r⁶(x, y)`,
+/// `/∂p1 = (2xy, r² + 2y²)`, `/∂p2 = (r² + 2x², 2xy)`; pixels scale them by (fx, fy).
+pub fn project_with_full_jacobian(
+    sensor: &Sensor,
+    intr: &Intrinsics,
+    ref_from_camera: &Pose,
+    point_in_ref: &Vector3<f64>,
+) -> Option<(Vector2<f64>, SMatrix<f64, 2, FULL_PARAMETERS>)> {
     let rt = ref_from_camera.rotation.transpose();
     let d = point_in_ref - ref_from_camera.translation;
     let pc = rt * d;
@@ -441,7 +462,7 @@ pub fn project_with_jacobian(
     let fdiag = Matrix2::new(fx, 0.0, 0.0, fy);
     let dpix_dpc = fdiag * jd * dn_dpc;
     let dpc_dtheta = rt * crate::rotation::skew(&d);
-    let mut j = SMatrix::<f64, 2, 8>::zeros();
+    let mut j = SMatrix::<f64, 2, FULL_PARAMETERS>::zeros();
     // ∂u/∂f = S x_d / dx, ∂v/∂f = y_d / dy; ∂u/∂S = f x_d / dx.
     j[(0, 0)] = intr.scale * nd.x / sensor.dx;
     j[(1, 0)] = nd.y / sensor.dy;
@@ -449,6 +470,20 @@ pub fn project_with_jacobian(
     j.fixed_view_mut::<2, 3>(0, 2)
         .copy_from(&(dpix_dpc * dpc_dtheta));
     j.fixed_view_mut::<2, 3>(0, 5).copy_from(&(-dpix_dpc * rt));
+    let (x, y) = (n.x, n.y);
+    let r2 = x * x + y * y;
+    let (r4, xy2) = (r2 * r2, 2.0 * x * y);
+    let cols = [
+        (x * r2, y * r2),
+        (x * r4, y * r4),
+        (xy2, r2 + 2.0 * y * y),
+        (r2 + 2.0 * x * x, xy2),
+        (x * r4 * r2, y * r4 * r2),
+    ];
+    for (k, (a, b)) in cols.into_iter().enumerate() {
+        j[(0, 8 + k)] = fx * a;
+        j[(1, 8 + k)] = fy * b;
+    }
     Some((pixel, j))
 }
 
@@ -567,6 +602,51 @@ mod tests {
                     num[r],
                     j[(r, k)]
                 );
+            }
+        }
+    }
+
+    #[test]
+    fn full_jacobian_distortion_columns_match_central_differences() {
+        let s = Sensor::paper();
+        let d0 = [-0.1, 0.02, 1e-3, -1e-3, 0.005];
+        let i = Intrinsics::new(17.5, 0.98)
+            .unwrap()
+            .with_distortion(Distortion::from_opencv(&d0).unwrap());
+        let pose = paper_pose();
+        for p in [Vector3::new(3.0, -3.0, 0.4), Vector3::new(-5.0, -2.0, 0.32)] {
+            let (px, j) = project_with_full_jacobian(&s, &i, &pose, &p).unwrap();
+            let (px8, j8) = project_with_jacobian(&s, &i, &pose, &p).unwrap();
+            assert_eq!(px, px8);
+            assert_eq!(j.fixed_columns::<8>(0).into_owned(), j8);
+            for k in 0..5 {
+                let h = 1e-7;
+                let (mut a, mut b) = (d0, d0);
+                a[k] += h;
+                b[k] -= h;
+                let pa = project_points(
+                    &s,
+                    &i.with_distortion(Distortion::from_opencv(&a).unwrap()),
+                    &pose,
+                    &[p],
+                )
+                .unwrap()[0];
+                let pb = project_points(
+                    &s,
+                    &i.with_distortion(Distortion::from_opencv(&b).unwrap()),
+                    &pose,
+                    &[p],
+                )
+                .unwrap()[0];
+                let num = (pa - pb) / (2.0 * h);
+                for r in 0..2 {
+                    assert!(
+                        (num[r] - j[(r, 8 + k)]).abs() < 1e-5 * (1.0 + j[(r, 8 + k)].abs()),
+                        "coefficient {k} row {r}: {} vs {}",
+                        num[r],
+                        j[(r, 8 + k)]
+                    );
+                }
             }
         }
     }

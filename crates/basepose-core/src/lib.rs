@@ -8,15 +8,29 @@
 //! ^R H_C (rotation = camera axes in {R}, translation = camera centre in {R}). Pixels
 //! follow OpenCV: the centre of pixel (column c, row r) is at (c, r).
 #![deny(missing_docs)]
+// `!(x > 0.0)` is the NaN-safe form of a positivity check, used on purpose.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+// Tests may unwrap (house rules); library code may not (workspace lints).
+#![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
 pub mod camera;
+pub mod crlb;
 pub mod error;
 pub mod lines;
+pub mod montecarlo;
+pub mod pnp;
 pub mod pose;
+pub mod refine;
 pub mod rotation;
 pub mod scene;
 
 pub use camera::{Distortion, Intrinsics, Sensor};
+pub use crlb::{crlb, PrecisionSummary};
 pub use error::{Error, ErrorKind, Result};
 pub use lines::{solve_lines, CameraEstimate, LineMethod, LineOptions};
+pub use pnp::solve_pose_linear;
 pub use pose::Pose;
+pub use refine::{
+    estimate_camera, planar_flip, refine_camera, DistortionMode, EstimateOptions, LmOptions,
+    LmReport, RobustLoss, StartKind, StopReason,
+};

@@ -140,8 +140,28 @@ pub struct CameraEstimate {
     pub method: LineMethod,
     /// Observability of f and S.
     pub observability: Observability,
-    /// Covariance of (f, S, δθx, δθy, δθz, Tx, Ty, Tz); `None` for the linear solver.
+    /// Covariance of (f, S, δθx, δθy, δθz, Tx, Ty, Tz) with `R = exp([δθ]×)·R̂`; `None` for
+    /// the linear solver, and for a refinement with no degrees of freedom left to estimate
+    /// σ (see `refine`). Parameters held fixed have zero rows and columns (so in
+    /// known-intrinsics mode only the 6×6 pose block, [`CameraEstimate::pose_covariance`],
+    /// is non-zero). Unobservable directions show up as huge variances (≥ 1e10 times
+    /// their scale) with [`CameraEstimate::unobservable`] set, never as confident numbers.
     pub covariance: Option<SMatrix<f64, 8, 8>>,
+    /// Covariance of all 13 model parameters `(f, S, δθ, T, k1, k2, p1, p2, k3)`
+    /// (`crate::refine::PARAMETER_NAMES`); zero rows and columns for parameters held fixed.
+    pub full_covariance: Option<SMatrix<f64, 13, 13>>,
+    /// Which of the 13 parameters were estimated (true) or held fixed (false).
+    pub estimated: [bool; 13],
+    /// The pixel standard deviation behind the covariance: the caller's `sigma_px`, or the
+    /// one estimated from the residual with 2N − p degrees of freedom; `None` when neither.
+    pub sigma_px_used: Option<f64>,
+    /// True when some estimated direction is not observable from these data (the
+    /// normal equations are singular to working precision: a critical configuration, a
+    /// planar target at the critical tilt with f and S free, distortion from too few or
+    /// too central points). The covariance then carries huge variances.
+    pub unobservable: bool,
+    /// The Levenberg-Marquardt report of the winning start; `None` for the linear solver.
+    pub report: Option<crate::refine::LmReport>,
 }
 
 impl CameraEstimate {
@@ -156,6 +176,19 @@ impl CameraEstimate {
     /// The camera centre in {R}.
     pub fn camera_centre(&self) -> Vector3<f64> {
         self.ref_from_camera.translation
+    }
+    /// Standard deviations (square roots of the covariance diagonal) of
+    /// (f, S, δθx, δθy, δθz, Tx, Ty, Tz); `None` without a covariance.
+    pub fn std(&self) -> Option<nalgebra::SVector<f64, 8>> {
+        self.covariance
+            .as_ref()
+            .map(|c| c.diagonal().map(|v| v.max(0.0).sqrt()))
+    }
+    /// The 6×6 pose block (δθ, T) of the covariance; `None` without a covariance.
+    pub fn pose_covariance(&self) -> Option<SMatrix<f64, 6, 6>> {
+        self.covariance
+            .as_ref()
+            .map(|c| c.fixed_view::<6, 6>(2, 2).into_owned())
     }
 }
 
@@ -187,6 +220,25 @@ pub fn validate_correspondences(
     pixels: &[Vector2<f64>],
     collinear_threshold: f64,
 ) -> Result<()> {
+    validate_correspondences_min(
+        points,
+        pixels,
+        collinear_threshold,
+        MIN_POINTS,
+        "the line-plane solver",
+        "; N points give at most 2N-3 independent constraints, so five points leave the 9-unknown system at rank 7",
+    )
+}
+
+/// [`validate_correspondences`] with another minimum point count (pose-only solvers).
+pub(crate) fn validate_correspondences_min(
+    points: &[Vector3<f64>],
+    pixels: &[Vector2<f64>],
+    collinear_threshold: f64,
+    min_points: usize,
+    what: &'static str,
+    hint: &'static str,
+) -> Result<()> {
     if points.len() != pixels.len() {
         return Err(Error::LengthMismatch {
             left: "object_points",
@@ -195,12 +247,12 @@ pub fn validate_correspondences(
             right_len: pixels.len(),
         });
     }
-    if points.len() < MIN_POINTS {
+    if points.len() < min_points {
         return Err(Error::TooFewPoints {
-            what: "the line-plane solver",
-            need: MIN_POINTS,
+            what,
+            need: min_points,
             got: points.len(),
-            hint: "; N points give at most 2N-3 independent constraints, so five points leave the 9-unknown system at rank 7",
+            hint,
         });
     }
     check_finite("object_points", points.iter().flat_map(|p| p.iter()))?;
@@ -314,7 +366,7 @@ fn recover_from_w(w: &[f64]) -> Result<(f64, f64, Matrix3<f64>)> {
         wm.column(1).norm(),
         wm.column(2).norm(),
     );
-    if !(n2 > 0.0 && n3 > 0.0) || !(n1 > 0.0) {
+    if !(n1 > 0.0 && n2 > 0.0 && n3 > 0.0) {
         return Err(Error::Degenerate {
             what: "line-plane solver",
             reason: format!("a column of W vanished (norms {n1:.3e}, {n2:.3e}, {n3:.3e}): f or S is not recoverable"),
@@ -574,6 +626,13 @@ fn finish(
         method,
         observability,
         covariance: None,
+        full_covariance: None,
+        estimated: [
+            true, true, true, true, true, true, true, true, false, false, false, false, false,
+        ],
+        sigma_px_used: None,
+        unobservable: false,
+        report: None,
     })
 }
 

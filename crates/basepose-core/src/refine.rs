@@ -1,0 +1,1576 @@
+//! Maximum-likelihood camera estimation (SPEC §3.2): Levenberg-Marquardt on the
+//! reprojection error in pixels, from several linear starts, with a covariance.
+//!
+//! The model has up to 13 parameters `x = (f, S, δθx, δθy, δθz, Tx, Ty, Tz, k1, k2, p1,
+//! p2, k3)` ([`PARAMETER_NAMES`]): the rotation is updated on the left,
+//! `R ← exp([δθ]×)·R` (so δθ is a small rotation expressed in {R}), T is the camera centre
+//! in {R}, and the distortion follows OpenCV. Any subset may be held fixed (given focal
+//! length, given scale, given or absent distortion). The cost is
+//!
+//! ```text
+//!     E(x) = ½ Σᵢ ρ(‖π(x, Pᵢ) − uᵢ‖²),
+//! ```
+//!
+//! with ρ the identity (least squares, the maximum-likelihood estimate for i.i.d.
+//! Gaussian pixel noise), Huber or Cauchy ([`RobustLoss`]). Each iteration solves the
+//! damped normal equations `(JᵀWJ + λ diag(JᵀWJ)) δ = −JᵀW r` (Marquardt 1963, with
+//! Nielsen's damping update) on fixed-size matrices, with the analytic Jacobian of
+//! [`crate::camera::project_with_full_jacobian`].
+//!
+//! Multi-start ([`estimate_camera`]): the 9-unknown linear solution, the planar-variant
+//! solution and the *planar flip* of the best refined pose are each refined, and the
+//! lowest cost wins. The flip: for a (near-)planar target seen under weak perspective the
+//! image barely changes when the camera is turned by 180° about its line of sight to the
+//! target centroid `c` and then by 180° about the target's plane normal `n` through `c`,
+//! i.e. `M = D_n D_v` with the reflections `D_x = I − 2xxᵀ` (v the unit line of sight):
+//! `R' = M R`, `T' = c + M (T − c)` ([`planar_flip`]). In the camera frame this negates
+//! the target's tilt toward the camera, the classic two-fold ambiguity of planar pose
+//! (Schweighofer & Pinz 2006). With f and S known the starts are the plane homography and
+//! the calibrated DLT of [`crate::pnp`] (and the flip of the best).
+//!
+//! Covariance: `σ² (JᵀJ)⁻¹` at the optimum (J unweighted), σ the caller's `sigma_px` or
+//! `√(Σ‖rᵢ‖² / (2N − p))`. The inverse is taken on the Jacobi-scaled matrix; a
+//! direction the data do not determine (variance inflation above 1e10, or a singular
+//! matrix, whose eigenvalues are then floored at 1e-14 of the largest) sets
+//! `CameraEstimate::unobservable` and shows as a huge variance, never as a confident one.
+
+use nalgebra::{Cholesky, Matrix3, SMatrix, SVector, SymmetricEigen, Vector2, Vector3};
+
+use crate::camera::{
+    project_in_camera, project_with_full_jacobian, undistort_pixels, Distortion, Intrinsics,
+    Sensor, FULL_PARAMETERS,
+};
+use crate::error::{check_positive, Error, Result};
+use crate::lines::{
+    observability, principal_axes, solve_lines, validate_correspondences,
+    validate_correspondences_min, CameraEstimate, LineMethod, LineOptions,
+};
+use crate::pnp::{pose_candidates, PoseStart, MIN_POSE_POINTS};
+use crate::pose::Pose;
+use crate::rotation::{exp_so3, rotation_angle};
+
+/// Names of the 13 model parameters, in the order of covariances and masks.
+pub const PARAMETER_NAMES: [&str; FULL_PARAMETERS] = [
+    "focal_mm", "scale", "dtheta_x", "dtheta_y", "dtheta_z", "tx", "ty", "tz", "k1", "k2", "p1",
+    "p2", "k3",
+];
+
+/// Variance inflation (in the Jacobi-scaled normal matrix) above which a direction counts
+/// as unobservable.
+const UNOBSERVABLE_VIF: f64 = 1e10;
+/// Eigenvalue floor (relative to the largest) when the normal matrix is singular.
+const EIGEN_FLOOR: f64 = 1e-14;
+/// Damping above which LM gives up looking for a decrease.
+const MAX_DAMPING: f64 = 1e16;
+
+/// The loss applied to each point's squared reprojection distance `s = ‖r‖²` (px²).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum RobustLoss {
+    /// Plain least squares, `ρ(s) = s` (maximum likelihood for Gaussian noise).
+    #[default]
+    None,
+    /// Huber: quadratic up to `scale_px`, linear beyond.
+    Huber {
+        /// The residual (px) where the loss turns linear.
+        scale_px: f64,
+    },
+    /// Cauchy: `ρ(s) = c² ln(1 + s/c²)`, strongly down-weights outliers.
+    Cauchy {
+        /// The scale c in px.
+        scale_px: f64,
+    },
+}
+
+impl RobustLoss {
+    /// `(ρ(s), ρ'(s))` for a squared residual `s`.
+    #[inline]
+    fn rho(&self, s: f64) -> (f64, f64) {
+        match *self {
+            RobustLoss::None => (s, 1.0),
+            RobustLoss::Huber { scale_px: c } => {
+                if s <= c * c {
+                    (s, 1.0)
+                } else {
+                    let r = s.sqrt();
+                    (2.0 * c * r - c * c, c / r)
+                }
+            }
+            RobustLoss::Cauchy { scale_px: c } => {
+                let c2 = c * c;
+                (c2 * (s / c2).ln_1p(), 1.0 / (1.0 + s / c2))
+            }
+        }
+    }
+}
+
+/// Options of the Levenberg-Marquardt refinement.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LmOptions {
+    /// Maximum number of iterations (each solves the normal equations at least once).
+    pub max_iterations: usize,
+    /// Stop when an accepted step lowers the cost by less than this fraction.
+    pub cost_tolerance: f64,
+    /// Stop when every step component is below this times (|parameter| + 1).
+    pub step_tolerance: f64,
+    /// Stop when every gradient component is below this times ‖J column‖·‖r‖ (the cosine
+    /// between the residual and each Jacobian column, as MINPACK's gtol).
+    pub gradient_tolerance: f64,
+    /// The initial damping λ (relative to the diagonal of JᵀJ).
+    pub initial_damping: f64,
+    /// The loss on each point's reprojection distance.
+    pub loss: RobustLoss,
+}
+
+impl Default for LmOptions {
+    fn default() -> Self {
+        Self {
+            max_iterations: 100,
+            cost_tolerance: 1e-10,
+            step_tolerance: 1e-12,
+            gradient_tolerance: 1e-10,
+            initial_damping: 1e-4,
+            loss: RobustLoss::None,
+        }
+    }
+}
+
+impl LmOptions {
+    fn validate(&self) -> Result<()> {
+        if self.max_iterations == 0 {
+            return Err(Error::InvalidValue {
+                argument: "lm.max_iterations",
+                value: 0.0,
+                reason: "must be >= 1",
+            });
+        }
+        for (argument, value) in [
+            ("lm.cost_tolerance", self.cost_tolerance),
+            ("lm.step_tolerance", self.step_tolerance),
+            ("lm.gradient_tolerance", self.gradient_tolerance),
+        ] {
+            if !value.is_finite() || value < 0.0 {
+                return Err(Error::InvalidValue {
+                    argument,
+                    value,
+                    reason: "must be finite and >= 0",
+                });
+            }
+        }
+        check_positive("lm.initial_damping", self.initial_damping)?;
+        match self.loss {
+            RobustLoss::None => Ok(()),
+            RobustLoss::Huber { scale_px } | RobustLoss::Cauchy { scale_px } => {
+                check_positive("lm.loss.scale_px", scale_px)
+            }
+        }
+    }
+}
+
+/// Why the refinement stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StopReason {
+    /// The relative cost decrease fell below `cost_tolerance` (or the cost reached zero).
+    CostConverged,
+    /// The step fell below `step_tolerance`.
+    StepConverged,
+    /// The gradient fell below `gradient_tolerance`.
+    GradientConverged,
+    /// No damping found a decrease: a minimum to working precision.
+    NoFurtherDecrease,
+    /// `max_iterations` was reached: not converged.
+    MaxIterations,
+}
+
+impl StopReason {
+    /// Whether the reason counts as convergence.
+    pub fn converged(&self) -> bool {
+        !matches!(self, StopReason::MaxIterations)
+    }
+    /// A short name for reports.
+    pub fn name(&self) -> &'static str {
+        match self {
+            StopReason::CostConverged => "cost converged",
+            StopReason::StepConverged => "step converged",
+            StopReason::GradientConverged => "gradient converged",
+            StopReason::NoFurtherDecrease => "no further decrease",
+            StopReason::MaxIterations => "maximum iterations reached",
+        }
+    }
+}
+
+/// Where a refinement started.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StartKind {
+    /// The 9-unknown linear line-plane solution (or its automatic planar switch).
+    Linear,
+    /// The planar variant of the line-plane solver.
+    Planar,
+    /// The planar flip of the best refined pose.
+    Flip,
+    /// The plane-homography pose (known intrinsics).
+    Homography,
+    /// The calibrated 3-D DLT pose (known intrinsics).
+    Dlt,
+    /// A caller-given start ([`refine_camera`]).
+    Given,
+}
+
+impl StartKind {
+    /// A short name for reports.
+    pub fn name(&self) -> &'static str {
+        match self {
+            StartKind::Linear => "linear",
+            StartKind::Planar => "planar",
+            StartKind::Flip => "planar flip",
+            StartKind::Homography => "homography",
+            StartKind::Dlt => "DLT",
+            StartKind::Given => "given",
+        }
+    }
+}
+
+/// What the refinement did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LmReport {
+    /// Iterations of the winning start.
+    pub iterations: usize,
+    /// Its cost `½ Σ ρ(‖r‖²)` (px²) at the start.
+    pub initial_cost: f64,
+    /// Its cost at the end.
+    pub final_cost: f64,
+    /// Why it stopped.
+    pub stop: StopReason,
+    /// Which start won.
+    pub start: StartKind,
+    /// How many starts were refined.
+    pub starts_refined: usize,
+}
+
+/// How lens distortion is handled.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum DistortionMode {
+    /// No distortion (the paper's model).
+    #[default]
+    None,
+    /// Known distortion: held fixed in the model; the linear starts see undistorted pixels
+    /// (exactly when f and S are given, otherwise with the first linear estimate of f, S).
+    Given(Distortion),
+    /// Estimate the selected coefficients in the refinement (starting from zero).
+    Estimate {
+        /// Radial k1, k2.
+        k1k2: bool,
+        /// Tangential p1, p2.
+        tangential: bool,
+        /// Radial k3.
+        k3: bool,
+    },
+}
+
+/// Options of [`estimate_camera`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EstimateOptions {
+    /// Known focal length in mm (held fixed); `None` estimates it.
+    pub focal_mm: Option<f64>,
+    /// Known scale factor S (held fixed); `None` estimates it. With both given the
+    /// estimate is pose-only (6 parameters). A full K converts with
+    /// [`Intrinsics::from_k`].
+    pub scale: Option<f64>,
+    /// Lens distortion handling.
+    pub distortion: DistortionMode,
+    /// Known pixel noise standard deviation for the covariance; `None` estimates it from
+    /// the residual with 2N − p degrees of freedom.
+    pub sigma_px: Option<f64>,
+    /// The refinement.
+    pub lm: LmOptions,
+    /// The linear starts.
+    pub line: LineOptions,
+}
+
+impl EstimateOptions {
+    fn validate(&self) -> Result<()> {
+        if let Some(f) = self.focal_mm {
+            check_positive("focal_mm", f)?;
+        }
+        if let Some(s) = self.scale {
+            check_positive("scale", s)?;
+        }
+        if let Some(s) = self.sigma_px {
+            check_positive("sigma_px", s)?;
+        }
+        if let DistortionMode::Given(d) = self.distortion {
+            crate::error::check_finite("distortion", d.to_opencv().iter())?;
+        }
+        self.lm.validate()
+    }
+
+    /// Which of the 13 parameters are estimated.
+    pub fn estimated(&self) -> [bool; FULL_PARAMETERS] {
+        let mut m = [false; FULL_PARAMETERS];
+        m[0] = self.focal_mm.is_none();
+        m[1] = self.scale.is_none();
+        for v in &mut m[2..8] {
+            *v = true;
+        }
+        if let DistortionMode::Estimate {
+            k1k2,
+            tangential,
+            k3,
+        } = self.distortion
+        {
+            m[8] = k1k2;
+            m[9] = k1k2;
+            m[10] = tangential;
+            m[11] = tangential;
+            m[12] = k3;
+        }
+        m
+    }
+
+    fn pose_only(&self) -> bool {
+        self.focal_mm.is_some() && self.scale.is_some()
+    }
+}
+
+/// A point of the parameter space.
+#[derive(Debug, Clone, Copy)]
+struct State {
+    intr: Intrinsics,
+    pose: Pose,
+}
+
+impl State {
+    /// The value of full parameter `k` (0 for the rotation increments).
+    fn value(&self, k: usize) -> f64 {
+        let d = &self.intr.distortion;
+        match k {
+            0 => self.intr.focal_mm,
+            1 => self.intr.scale,
+            5..=7 => self.pose.translation[k - 5],
+            8 => d.k1,
+            9 => d.k2,
+            10 => d.p1,
+            11 => d.p2,
+            12 => d.k3,
+            _ => 0.0,
+        }
+    }
+
+    /// The state moved by `delta` on the free parameters `idx`; `None` if f or S ≤ 0.
+    fn apply<const P: usize>(&self, idx: &[usize; P], delta: &SVector<f64, P>) -> Option<State> {
+        let mut full = [0.0; FULL_PARAMETERS];
+        for (c, &k) in idx.iter().enumerate() {
+            full[k] = delta[c];
+        }
+        let mut s = *self;
+        s.intr.focal_mm += full[0];
+        s.intr.scale += full[1];
+        if !(s.intr.focal_mm > 0.0 && s.intr.scale > 0.0) {
+            return None;
+        }
+        let dtheta = Vector3::new(full[2], full[3], full[4]);
+        if dtheta != Vector3::zeros() {
+            s.pose.rotation = exp_so3(&dtheta) * s.pose.rotation;
+        }
+        s.pose.translation += Vector3::new(full[5], full[6], full[7]);
+        let d = &mut s.intr.distortion;
+        d.k1 += full[8];
+        d.k2 += full[9];
+        d.p1 += full[10];
+        d.p2 += full[11];
+        d.k3 += full[12];
+        Some(s)
+    }
+}
+
+/// The data and loss of one refinement.
+struct Problem<'a> {
+    points: &'a [Vector3<f64>],
+    pixels: &'a [Vector2<f64>],
+    sensor: Sensor,
+    loss: RobustLoss,
+}
+
+impl Problem<'_> {
+    /// The cost, `None` when a point is behind the camera.
+    fn cost(&self, st: &State) -> Option<f64> {
+        let mut c = 0.0;
+        for (p, m) in self.points.iter().zip(self.pixels) {
+            let pc = st.pose.inverse_transform_point(p);
+            let px = project_in_camera(&self.sensor, &st.intr, &pc)?;
+            c += self.loss.rho((px - m).norm_squared()).0;
+        }
+        Some(0.5 * c)
+    }
+
+    /// Fails with the first point behind the camera.
+    fn check_front(&self, st: &State) -> Result<()> {
+        for (index, p) in self.points.iter().enumerate() {
+            let depth = st.pose.inverse_transform_point(p).z;
+            if !(depth > 0.0) {
+                return Err(Error::BehindCamera { index, depth });
+            }
+        }
+        Ok(())
+    }
+
+    /// Weighted normal matrix, gradient and cost on the free parameters `idx`.
+    #[allow(clippy::type_complexity)]
+    fn linearise<const P: usize>(
+        &self,
+        st: &State,
+        idx: &[usize; P],
+    ) -> Option<(SMatrix<f64, P, P>, SVector<f64, P>, f64)> {
+        let mut a = SMatrix::<f64, P, P>::zeros();
+        let mut g = SVector::<f64, P>::zeros();
+        let mut c = 0.0;
+        for (p, m) in self.points.iter().zip(self.pixels) {
+            let (px, j) = project_with_full_jacobian(&self.sensor, &st.intr, &st.pose, p)?;
+            let r = px - m;
+            let (rho, w) = self.loss.rho(r.norm_squared());
+            c += rho;
+            let jp = SMatrix::<f64, 2, P>::from_fn(|row, col| j[(row, idx[col])]);
+            let jt = jp.transpose();
+            a += (jt * jp) * w;
+            g += (jt * r) * w;
+        }
+        Some((a, g, 0.5 * c))
+    }
+
+    /// Unweighted JᵀJ over all 13 parameters and Σ‖r‖².
+    fn normal_full(
+        &self,
+        st: &State,
+    ) -> Result<(SMatrix<f64, FULL_PARAMETERS, FULL_PARAMETERS>, f64)> {
+        let mut a = SMatrix::<f64, FULL_PARAMETERS, FULL_PARAMETERS>::zeros();
+        let mut ss = 0.0;
+        for (index, (p, m)) in self.points.iter().zip(self.pixels).enumerate() {
+            let Some((px, j)) = project_with_full_jacobian(&self.sensor, &st.intr, &st.pose, p)
+            else {
+                let depth = st.pose.inverse_transform_point(p).z;
+                return Err(Error::BehindCamera { index, depth });
+            };
+            ss += (px - m).norm_squared();
+            a += j.transpose() * j;
+        }
+        Ok((a, ss))
+    }
+}
+
+/// The outcome of one LM run.
+#[derive(Debug, Clone, Copy)]
+struct LmCore {
+    iterations: usize,
+    initial_cost: f64,
+    final_cost: f64,
+    stop: StopReason,
+}
+
+fn levenberg_marquardt<const P: usize>(
+    prob: &Problem,
+    idx: &[usize; P],
+    x0: State,
+    opts: &LmOptions,
+) -> Result<(State, LmCore)> {
+    prob.check_front(&x0)?;
+    let Some((mut a, mut g, mut cost)) = prob.linearise(&x0, idx) else {
+        return Err(Error::Degenerate {
+            what: "Levenberg-Marquardt",
+            reason: "the start cannot be projected".into(),
+        });
+    };
+    let mut x = x0;
+    let initial_cost = cost;
+    let mut lambda = opts.initial_damping;
+    let mut nu = 2.0;
+    let mut stop = StopReason::MaxIterations;
+    let mut iterations = 0;
+    // A cost of 1e-30 px² per point is exact data to double precision.
+    let zero_cost = 1e-30 * prob.points.len() as f64;
+    'outer: while iterations < opts.max_iterations {
+        if cost <= zero_cost {
+            stop = StopReason::CostConverged;
+            break;
+        }
+        let mut gmax: f64 = 0.0;
+        let mut dmax: f64 = 0.0;
+        for k in 0..P {
+            let d = a[(k, k)];
+            dmax = dmax.max(d);
+            if d > 0.0 {
+                gmax = gmax.max(g[k].abs() / (d * 2.0 * cost).sqrt());
+            }
+        }
+        if gmax <= opts.gradient_tolerance {
+            stop = StopReason::GradientConverged;
+            break;
+        }
+        iterations += 1;
+        // Columns that do not act on the data get a small floor so the system stays SPD.
+        let floor = 1e-12 * dmax.max(f64::MIN_POSITIVE);
+        loop {
+            let mut diag = SVector::<f64, P>::zeros();
+            let mut m = a;
+            for k in 0..P {
+                diag[k] = a[(k, k)].max(floor);
+                m[(k, k)] += lambda * diag[k];
+            }
+            let Some(ch) = Cholesky::new(m) else {
+                lambda *= nu;
+                nu *= 2.0;
+                if lambda > MAX_DAMPING {
+                    stop = StopReason::NoFurtherDecrease;
+                    break 'outer;
+                }
+                continue;
+            };
+            let delta = -ch.solve(&g);
+            let small = (0..P)
+                .all(|k| delta[k].abs() <= opts.step_tolerance * (x.value(idx[k]).abs() + 1.0));
+            let cand = x.apply(idx, &delta);
+            let lin = cand.as_ref().and_then(|c| prob.linearise(c, idx));
+            match (cand, lin) {
+                (Some(c), Some((a2, g2, new_cost))) if new_cost < cost => {
+                    let predicted =
+                        0.5 * (lambda * delta.component_mul(&diag).dot(&delta) - delta.dot(&g));
+                    let rho = (cost - new_cost) / predicted.max(f64::MIN_POSITIVE);
+                    let old = cost;
+                    x = c;
+                    a = a2;
+                    g = g2;
+                    cost = new_cost;
+                    lambda *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
+                    nu = 2.0;
+                    if small {
+                        stop = StopReason::StepConverged;
+                        break 'outer;
+                    }
+                    if old - cost <= opts.cost_tolerance * old {
+                        stop = StopReason::CostConverged;
+                        break 'outer;
+                    }
+                    break;
+                }
+                _ => {
+                    if small {
+                        stop = StopReason::StepConverged;
+                        break 'outer;
+                    }
+                    lambda *= nu;
+                    nu *= 2.0;
+                    if lambda > MAX_DAMPING {
+                        stop = StopReason::NoFurtherDecrease;
+                        break 'outer;
+                    }
+                }
+            }
+        }
+    }
+    Ok((
+        x,
+        LmCore {
+            iterations,
+            initial_cost,
+            final_cost: cost,
+            stop,
+        },
+    ))
+}
+
+/// LM on the free parameters `free` (indices into the 13), dispatched to a fixed size.
+fn run_lm(prob: &Problem, free: &[usize], x0: State, opts: &LmOptions) -> Result<(State, LmCore)> {
+    macro_rules! dispatch {
+        ($($p:literal),*) => {
+            match free.len() {
+                $($p => {
+                    let mut idx = [0usize; $p];
+                    idx.copy_from_slice(free);
+                    levenberg_marquardt::<$p>(prob, &idx, x0, opts)
+                })*
+                n => Err(Error::Degenerate {
+                    what: "refinement",
+                    reason: format!("{n} free parameters is not a supported model (6 to 13)"),
+                }),
+            }
+        };
+    }
+    dispatch!(6, 7, 8, 9, 10, 11, 12, 13)
+}
+
+/// `(JᵀJ)⁻¹` restricted to the `estimated` parameters (zero rows/columns elsewhere), and
+/// whether some direction is unobservable. See the module doc for the method.
+pub(crate) fn unit_covariance(
+    jtj: &SMatrix<f64, FULL_PARAMETERS, FULL_PARAMETERS>,
+    estimated: &[bool; FULL_PARAMETERS],
+) -> (SMatrix<f64, FULL_PARAMETERS, FULL_PARAMETERS>, bool) {
+    const N: usize = FULL_PARAMETERS;
+    let mut d = SVector::<f64, N>::zeros();
+    let mut dead = false;
+    for k in 0..N {
+        if estimated[k] {
+            let v = jtj[(k, k)];
+            if v > 0.0 && v.is_finite() {
+                d[k] = 1.0 / v.sqrt();
+            } else {
+                // The parameter does not act on the data.
+                d[k] = 1.0;
+                dead = true;
+            }
+        }
+    }
+    let mut s = SMatrix::<f64, N, N>::identity();
+    for i in 0..N {
+        for j in 0..N {
+            if estimated[i] && estimated[j] {
+                s[(i, j)] = jtj[(i, j)] * d[i] * d[j];
+            }
+        }
+    }
+    let healthy = |inv: &SMatrix<f64, N, N>| {
+        (0..N)
+            .filter(|&k| estimated[k])
+            .all(|k| inv[(k, k)].is_finite() && inv[(k, k)] > 0.0)
+    };
+    let (inv, unobservable) = match Cholesky::new(s).map(|c| c.inverse()) {
+        Some(inv) if !dead && healthy(&inv) => {
+            let vif = (0..N)
+                .filter(|&k| estimated[k])
+                .map(|k| inv[(k, k)])
+                .fold(0.0, f64::max);
+            (inv, !(vif <= UNOBSERVABLE_VIF))
+        }
+        _ => {
+            let eig = SymmetricEigen::new(s);
+            let top = eig.eigenvalues.max().max(f64::MIN_POSITIVE);
+            let inv_vals = eig.eigenvalues.map(|l| 1.0 / l.max(EIGEN_FLOOR * top));
+            let inv = eig.eigenvectors
+                * SMatrix::<f64, N, N>::from_diagonal(&inv_vals)
+                * eig.eigenvectors.transpose();
+            (inv, true)
+        }
+    };
+    let mut out = SMatrix::<f64, N, N>::zeros();
+    for i in 0..N {
+        for j in 0..N {
+            if estimated[i] && estimated[j] {
+                out[(i, j)] = inv[(i, j)] * d[i] * d[j];
+            }
+        }
+    }
+    (out, unobservable)
+}
+
+/// The planar flip of `ref_from_camera` for `points` (see the module doc): the second pose
+/// with almost the same image of a (near-)planar target. `None` when it coincides with the
+/// pose (the camera looks along the plane normal) or the camera sits on the centroid.
+pub fn planar_flip(ref_from_camera: &Pose, points: &[Vector3<f64>]) -> Option<Pose> {
+    let (c, _, q) = principal_axes(points);
+    let n = q.column(2).into_owned();
+    let d = c - ref_from_camera.translation;
+    let dist = d.norm();
+    if !(dist > 0.0) || !dist.is_finite() {
+        return None;
+    }
+    let v = d / dist;
+    let m = (Matrix3::identity() - 2.0 * n * n.transpose())
+        * (Matrix3::identity() - 2.0 * v * v.transpose());
+    if rotation_angle(&m) < 1e-6 {
+        return None;
+    }
+    Some(Pose::new(
+        m * ref_from_camera.rotation,
+        c + m * (ref_from_camera.translation - c),
+    ))
+}
+
+/// Input checks shared by [`estimate_camera`] and [`refine_camera`]; returns the indices
+/// of the free parameters.
+fn check_inputs(
+    points: &[Vector3<f64>],
+    pixels: &[Vector2<f64>],
+    options: &EstimateOptions,
+) -> Result<Vec<usize>> {
+    options.validate()?;
+    if options.pose_only() {
+        validate_correspondences_min(
+            points,
+            pixels,
+            options.line.collinear_threshold,
+            MIN_POSE_POINTS,
+            "the known-intrinsics pose",
+            "; the plane-homography start needs 4 points",
+        )?;
+    } else {
+        validate_correspondences(points, pixels, options.line.collinear_threshold)?;
+    }
+    let free: Vec<usize> = options
+        .estimated()
+        .iter()
+        .enumerate()
+        .filter_map(|(k, &e)| e.then_some(k))
+        .collect();
+    if 2 * points.len() < free.len() {
+        return Err(Error::TooFewPoints {
+            what: "the refinement",
+            need: free.len().div_ceil(2),
+            got: points.len(),
+            hint: "; the model has more unknowns than the 2N pixel coordinates (estimate fewer distortion coefficients or add points)",
+        });
+    }
+    Ok(free)
+}
+
+/// The distortion the model starts from.
+fn start_distortion(mode: &DistortionMode) -> Distortion {
+    match mode {
+        DistortionMode::Given(d) => *d,
+        _ => Distortion::default(),
+    }
+}
+
+/// A refined candidate.
+struct Refined {
+    state: State,
+    core: LmCore,
+    start: StartKind,
+}
+
+/// The runs so far of a multi-start refinement.
+#[derive(Default)]
+struct Runs {
+    best: Option<Refined>,
+    best_unconverged: Option<Refined>,
+    first_err: Option<Error>,
+    refined: usize,
+}
+
+impl Runs {
+    fn consider(&mut self, r: Result<(State, LmCore)>, start: StartKind) {
+        match r {
+            Ok((state, core)) => {
+                self.refined += 1;
+                let slot = if core.stop.converged() {
+                    &mut self.best
+                } else {
+                    &mut self.best_unconverged
+                };
+                if slot
+                    .as_ref()
+                    .is_none_or(|b| core.final_cost < b.core.final_cost)
+                {
+                    *slot = Some(Refined { state, core, start });
+                }
+            }
+            Err(e) => {
+                self.first_err.get_or_insert(e);
+            }
+        }
+    }
+}
+
+/// Refines every start, then the flip of the best; the lowest-cost converged run wins.
+fn multi_start(
+    prob: &Problem,
+    free: &[usize],
+    starts: Vec<(StartKind, State)>,
+    points: &[Vector3<f64>],
+    opts: &LmOptions,
+) -> Result<(Refined, usize)> {
+    let mut runs = Runs::default();
+    for (start, st) in starts {
+        runs.consider(run_lm(prob, free, st, opts), start);
+    }
+    let flip_from = runs
+        .best
+        .as_ref()
+        .or(runs.best_unconverged.as_ref())
+        .map(|b| b.state);
+    if let Some(b) = flip_from {
+        if let Some(pose) = planar_flip(&b.pose, points) {
+            let st = State { intr: b.intr, pose };
+            runs.consider(run_lm(prob, free, st, opts), StartKind::Flip);
+        }
+    }
+    let refined = runs.refined;
+    match (runs.best, runs.best_unconverged, runs.first_err) {
+        (Some(b), _, _) => Ok((b, refined)),
+        (None, Some(b), _) => Err(Error::NotConverged {
+            what: "Levenberg-Marquardt",
+            reason: format!(
+                "{} after {} iterations from the {} start (cost {:.6e} -> {:.6e} px², {} starts refined); raise lm.max_iterations or check the correspondences",
+                b.core.stop.name(),
+                b.core.iterations,
+                b.start.name(),
+                b.core.initial_cost,
+                b.core.final_cost,
+                refined
+            ),
+        }),
+        (None, None, Some(e)) => Err(e),
+        (None, None, None) => Err(Error::Degenerate {
+            what: "refinement",
+            reason: "no start".into(),
+        }),
+    }
+}
+
+/// The final estimate: covariance, observability, report.
+fn finish(
+    prob: &Problem,
+    won: Refined,
+    refined: usize,
+    estimated: [bool; FULL_PARAMETERS],
+    options: &EstimateOptions,
+    singular_values: Vec<f64>,
+    method: LineMethod,
+) -> Result<CameraEstimate> {
+    let st = won.state;
+    let (jtj, ss) = prob.normal_full(&st)?;
+    let n = prob.points.len();
+    let p = estimated.iter().filter(|&&e| e).count();
+    let dof = 2 * n - p.min(2 * n);
+    let sigma = options
+        .sigma_px
+        .or_else(|| (dof > 0).then(|| (ss / dof as f64).sqrt()));
+    let (unit, unobservable) = unit_covariance(&jtj, &estimated);
+    let full = sigma.map(|s| unit * (s * s));
+    let covariance = full.map(|c| c.fixed_view::<8, 8>(0, 0).into_owned());
+    let obs = observability(
+        &prob.sensor,
+        &st.intr,
+        &st.pose,
+        prob.points,
+        None,
+        options.line.focal_flag_per_px,
+    );
+    Ok(CameraEstimate {
+        intrinsics: st.intr,
+        ref_from_camera: st.pose,
+        rms_px: (ss / n as f64).sqrt(),
+        singular_values,
+        method,
+        observability: obs,
+        covariance,
+        full_covariance: full,
+        estimated,
+        sigma_px_used: sigma,
+        unobservable,
+        report: Some(LmReport {
+            iterations: won.core.iterations,
+            initial_cost: won.core.initial_cost,
+            final_cost: won.core.final_cost,
+            stop: won.core.stop,
+            start: won.start,
+            starts_refined: refined,
+        }),
+    })
+}
+
+/// The maximum-likelihood camera: linear starts, Levenberg-Marquardt from each and from
+/// the planar flip of the best, lowest cost kept, with its covariance.
+///
+/// Starts: with f or S free, the line-plane solver (`options.line`, homogeneous or the
+/// paper's form) and its planar variant; a start that fails is skipped. With f and S both
+/// given (pose only, N ≥ 4), the plane homography and the calibrated DLT of
+/// [`crate::pnp`]. Given f or S replace the linear values and are held fixed.
+///
+/// Covariance: `sigma_px` given, or estimated from the residual with 2N − p degrees of
+/// freedom; when 2N = p and no `sigma_px` is given, `covariance` is `None` and
+/// `sigma_px_used` is `None` (the estimate itself is still returned).
+///
+/// # Errors
+/// Every error of [`solve_lines`] when all linear starts fail (the input checks always
+/// apply); [`Error::InvalidValue`] for a non-positive or non-finite `focal_mm`, `scale`
+/// or `sigma_px` (or bad LM options); [`Error::TooFewPoints`] when the model has more
+/// unknowns than the 2N pixel coordinates; [`Error::NotConverged`] (with the iteration
+/// count and costs) when no start converged within `lm.max_iterations`.
+pub fn estimate_camera(
+    object_points: &[Vector3<f64>],
+    pixels: &[Vector2<f64>],
+    sensor: &Sensor,
+    options: &EstimateOptions,
+) -> Result<CameraEstimate> {
+    let free = check_inputs(object_points, pixels, options)?;
+    let dist = start_distortion(&options.distortion);
+    let mut starts = Vec::with_capacity(3);
+    let mut first_err = None;
+    let mut singular_values = Vec::new();
+    let mut method = options.line.method;
+    if let (Some(f), Some(s)) = (options.focal_mm, options.scale) {
+        let ideal = Intrinsics::new(f, s)?;
+        let intr = ideal.with_distortion(dist);
+        let und = undistort_pixels(sensor, &intr, pixels)?;
+        match pose_candidates(object_points, &und, sensor, &ideal) {
+            Ok(c) => {
+                for (kind, pose) in c {
+                    let kind = match kind {
+                        PoseStart::Homography => StartKind::Homography,
+                        PoseStart::Dlt => StartKind::Dlt,
+                    };
+                    starts.push((kind, State { intr, pose }));
+                }
+            }
+            Err(e) => first_err = Some(e),
+        }
+    } else {
+        // Pixels for the linear solver: undistorted when the distortion is given.
+        let undist;
+        let lin_pixels: &[Vector2<f64>] = if dist.is_zero() {
+            pixels
+        } else {
+            let first = solve_lines(object_points, pixels, sensor, &options.line)?;
+            let approx = Intrinsics::new(
+                options.focal_mm.unwrap_or(first.focal_mm()),
+                options.scale.unwrap_or(first.scale()),
+            )?
+            .with_distortion(dist);
+            undist = undistort_pixels(sensor, &approx, pixels)?;
+            &undist
+        };
+        let mut planar_done = false;
+        for (kind, m) in [
+            (StartKind::Linear, options.line.method),
+            (StartKind::Planar, LineMethod::Planar),
+        ] {
+            if m == LineMethod::Planar && planar_done {
+                continue;
+            }
+            let lo = LineOptions {
+                method: m,
+                ..options.line
+            };
+            match solve_lines(object_points, lin_pixels, sensor, &lo) {
+                Ok(est) => {
+                    planar_done |= est.method == LineMethod::Planar;
+                    if singular_values.is_empty() {
+                        singular_values = est.singular_values.clone();
+                        method = est.method;
+                    }
+                    let intr = Intrinsics {
+                        focal_mm: options.focal_mm.unwrap_or(est.focal_mm()),
+                        scale: options.scale.unwrap_or(est.scale()),
+                        distortion: dist,
+                    };
+                    starts.push((
+                        kind,
+                        State {
+                            intr,
+                            pose: est.ref_from_camera,
+                        },
+                    ));
+                }
+                Err(e) => {
+                    first_err.get_or_insert(e);
+                }
+            }
+        }
+    }
+    if starts.is_empty() {
+        // A known focal length still allows the pose-only starts (with S = 1 if free),
+        // e.g. near the critical configuration where the line solver has no solution.
+        if let Some(f) = options.focal_mm {
+            let ideal = Intrinsics::new(f, options.scale.unwrap_or(1.0))?;
+            let intr = ideal.with_distortion(dist);
+            let und = undistort_pixels(sensor, &intr, pixels)?;
+            if let Ok(c) = pose_candidates(object_points, &und, sensor, &ideal) {
+                for (kind, pose) in c {
+                    let kind = match kind {
+                        PoseStart::Homography => StartKind::Homography,
+                        PoseStart::Dlt => StartKind::Dlt,
+                    };
+                    starts.push((kind, State { intr, pose }));
+                }
+            }
+        }
+    }
+    if starts.is_empty() {
+        return Err(first_err.unwrap_or(Error::Degenerate {
+            what: "estimate_camera",
+            reason: "no linear start".into(),
+        }));
+    }
+    let prob = Problem {
+        points: object_points,
+        pixels,
+        sensor: *sensor,
+        loss: options.lm.loss,
+    };
+    let (won, refined) = multi_start(&prob, &free, starts, object_points, &options.lm)?;
+    finish(
+        &prob,
+        won,
+        refined,
+        options.estimated(),
+        options,
+        singular_values,
+        method,
+    )
+}
+
+/// Levenberg-Marquardt from a caller-given start (no other starts, no flip): for tracking
+/// from the previous frame's estimate, or to find the minimum nearest the truth in tests.
+/// `options.focal_mm`/`scale` override the start's values and are held fixed; the
+/// distortion is the given one, zero, or (when estimated) `initial.distortion`.
+///
+/// # Errors
+/// As [`estimate_camera`], plus [`Error::BehindCamera`] when the start puts a point behind
+/// the camera.
+pub fn refine_camera(
+    object_points: &[Vector3<f64>],
+    pixels: &[Vector2<f64>],
+    sensor: &Sensor,
+    initial: &Intrinsics,
+    initial_pose: &Pose,
+    options: &EstimateOptions,
+) -> Result<CameraEstimate> {
+    let free = check_inputs(object_points, pixels, options)?;
+    let mut intr = *initial;
+    if let Some(f) = options.focal_mm {
+        intr.focal_mm = f;
+    }
+    if let Some(s) = options.scale {
+        intr.scale = s;
+    }
+    check_positive("initial.focal_mm", intr.focal_mm)?;
+    check_positive("initial.scale", intr.scale)?;
+    crate::error::check_finite(
+        "initial_pose",
+        initial_pose
+            .rotation
+            .iter()
+            .chain(initial_pose.translation.iter()),
+    )?;
+    intr.distortion = match options.distortion {
+        DistortionMode::None => Distortion::default(),
+        DistortionMode::Given(d) => d,
+        DistortionMode::Estimate { .. } => initial.distortion,
+    };
+    let prob = Problem {
+        points: object_points,
+        pixels,
+        sensor: *sensor,
+        loss: options.lm.loss,
+    };
+    let (state, core) = run_lm(
+        &prob,
+        &free,
+        State {
+            intr,
+            pose: *initial_pose,
+        },
+        &options.lm,
+    )?;
+    if !core.stop.converged() {
+        return Err(Error::NotConverged {
+            what: "Levenberg-Marquardt",
+            reason: format!(
+                "{} after {} iterations from the given start (cost {:.6e} -> {:.6e} px²)",
+                core.stop.name(),
+                core.iterations,
+                core.initial_cost,
+                core.final_cost
+            ),
+        });
+    }
+    let won = Refined {
+        state,
+        core,
+        start: StartKind::Given,
+    };
+    finish(
+        &prob,
+        won,
+        1,
+        options.estimated(),
+        options,
+        Vec::new(),
+        options.line.method,
+    )
+}
+
+/// The unweighted cost `½ Σ‖π(x, Pᵢ) − uᵢ‖²` (px²) of an estimate; `None` when a point is
+/// behind the camera. The figure multi-start compares (with the default loss).
+pub fn reprojection_cost(
+    sensor: &Sensor,
+    intrinsics: &Intrinsics,
+    ref_from_camera: &Pose,
+    points: &[Vector3<f64>],
+    pixels: &[Vector2<f64>],
+) -> Option<f64> {
+    Problem {
+        points,
+        pixels,
+        sensor: *sensor,
+        loss: RobustLoss::None,
+    }
+    .cost(&State {
+        intr: *intrinsics,
+        pose: *ref_from_camera,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{Scene, SceneRng, TargetKind};
+
+    /// (|Δf|/f, |ΔS|, rotation error rad, |ΔT|/|T|).
+    fn errors(scene: &Scene, est: &CameraEstimate) -> [f64; 4] {
+        let t = &scene.ref_from_camera;
+        [
+            (est.focal_mm() - scene.intrinsics.focal_mm).abs() / scene.intrinsics.focal_mm,
+            (est.scale() - scene.intrinsics.scale).abs(),
+            rotation_angle(&(est.ref_from_camera.rotation * t.rotation.transpose())),
+            (est.ref_from_camera.translation - t.translation).norm() / t.translation.norm(),
+        ]
+    }
+
+    fn assert_exact(scene: &Scene, est: &CameraEstimate, tol: f64, what: &str) {
+        let e = errors(scene, est);
+        assert!(e.iter().all(|v| *v < tol), "{what}: {e:?} {:?}", est.report);
+        assert!(est.report.is_some_and(|r| r.stop.converged()));
+    }
+
+    #[test]
+    fn exact_data_recovers_the_truth_everywhere() {
+        let o = EstimateOptions::default();
+        for view in 0..5 {
+            let sc = Scene::paper(view).unwrap();
+            let est = estimate_camera(&sc.points, &sc.pixels, &sc.sensor, &o).unwrap();
+            assert_exact(&sc, &est, 1e-9, &format!("paper view {view}"));
+            assert!(est.rms_px < 1e-8);
+        }
+        let mut rng = SceneRng::new(21);
+        for kind in [
+            TargetKind::General,
+            TargetKind::NearPlanar,
+            TargetKind::Planar,
+        ] {
+            for _ in 0..20 {
+                let sc = Scene::random(&mut rng, kind, 8, (6.0, 30.0), (0.95, 1.05)).unwrap();
+                let est = estimate_camera(&sc.points, &sc.pixels, &sc.sensor, &o).unwrap();
+                assert_exact(&sc, &est, 1e-7, &format!("{kind:?}"));
+            }
+        }
+    }
+
+    #[test]
+    fn known_intrinsics_pose_only_on_all_target_kinds() {
+        let mut rng = SceneRng::new(22);
+        for kind in [
+            TargetKind::General,
+            TargetKind::NearPlanar,
+            TargetKind::Planar,
+        ] {
+            for _ in 0..20 {
+                let sc = Scene::random(&mut rng, kind, 6, (6.0, 30.0), (0.95, 1.05)).unwrap();
+                let o = EstimateOptions {
+                    focal_mm: Some(sc.intrinsics.focal_mm),
+                    scale: Some(sc.intrinsics.scale),
+                    ..Default::default()
+                };
+                let est = estimate_camera(&sc.points, &sc.pixels, &sc.sensor, &o).unwrap();
+                assert_exact(&sc, &est, 1e-8, &format!("{kind:?}"));
+                assert_eq!(
+                    &est.estimated[..8],
+                    &[false, false, true, true, true, true, true, true]
+                );
+                let noisy = sc.noisy_pixels_gaussian(&mut rng, 0.25);
+                let est = estimate_camera(&sc.points, &noisy, &sc.sensor, &o).unwrap();
+                let cov = est.covariance.unwrap();
+                // f and S held fixed: zero rows and columns; the pose block is positive.
+                assert!(cov
+                    .row(0)
+                    .iter()
+                    .chain(cov.row(1).iter())
+                    .all(|v| *v == 0.0));
+                let pc = est.pose_covariance().unwrap();
+                assert!((0..6).all(|k| pc[(k, k)] > 0.0));
+                assert!(!est.unobservable);
+            }
+        }
+        // The bolt with four points and known intrinsics still works (homography start).
+        let sc = Scene::paper_150().unwrap();
+        let o = EstimateOptions {
+            focal_mm: Some(sc.intrinsics.focal_mm),
+            scale: Some(1.0),
+            ..Default::default()
+        };
+        let est = estimate_camera(&sc.points[..4], &sc.pixels[..4], &sc.sensor, &o).unwrap();
+        assert_exact(&sc, &est, 1e-8, "bolt, 4 points");
+    }
+
+    #[test]
+    fn given_and_estimated_distortion() {
+        let d = Distortion::from_opencv(&[-0.25, 0.1, 1e-3, -5e-4, 0.0]).unwrap();
+        let mut rng = SceneRng::new(23);
+        let sc0 =
+            Scene::random(&mut rng, TargetKind::General, 30, (8.0, 12.0), (1.0, 1.0)).unwrap();
+        let sc = Scene::new(
+            sc0.sensor,
+            sc0.intrinsics.with_distortion(d),
+            sc0.ref_from_camera,
+            sc0.points.clone(),
+        )
+        .unwrap();
+        // Ignoring the distortion leaves a visible residual.
+        let plain =
+            estimate_camera(&sc.points, &sc.pixels, &sc.sensor, &Default::default()).unwrap();
+        assert!(plain.rms_px > 0.05, "{}", plain.rms_px);
+        // Given: held fixed, exact recovery.
+        let o = EstimateOptions {
+            distortion: DistortionMode::Given(d),
+            ..Default::default()
+        };
+        let est = estimate_camera(&sc.points, &sc.pixels, &sc.sensor, &o).unwrap();
+        assert_exact(&sc, &est, 1e-8, "given distortion");
+        assert_eq!(est.intrinsics.distortion, d);
+        // Estimated: k1, k2, p1, p2 recovered from 30 points.
+        let o = EstimateOptions {
+            distortion: DistortionMode::Estimate {
+                k1k2: true,
+                tangential: true,
+                k3: false,
+            },
+            ..Default::default()
+        };
+        let est = estimate_camera(&sc.points, &sc.pixels, &sc.sensor, &o).unwrap();
+        assert_exact(&sc, &est, 1e-6, "estimated distortion");
+        let got = est.intrinsics.distortion.to_opencv();
+        for (g, w) in got.iter().zip(d.to_opencv()) {
+            assert!((g - w).abs() < 1e-6, "{got:?}");
+        }
+        assert_eq!(est.estimated.iter().filter(|e| **e).count(), 12);
+        // Six points cannot carry 8 + 5 unknowns.
+        let all = EstimateOptions {
+            distortion: DistortionMode::Estimate {
+                k1k2: true,
+                tangential: true,
+                k3: true,
+            },
+            ..Default::default()
+        };
+        let bolt = Scene::paper_150().unwrap();
+        let err = estimate_camera(&bolt.points, &bolt.pixels, &bolt.sensor, &all).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                Error::TooFewPoints {
+                    need: 7,
+                    got: 6,
+                    ..
+                }
+            ),
+            "{err}"
+        );
+        assert!(err.to_string().contains("more unknowns"));
+    }
+
+    #[test]
+    fn covariance_sigma_given_estimated_or_absent() {
+        let sc = Scene::paper_150().unwrap();
+        let mut rng = SceneRng::new(24);
+        let noisy = sc.noisy_pixels_gaussian(&mut rng, 0.25);
+        let given = EstimateOptions {
+            sigma_px: Some(0.25),
+            ..Default::default()
+        };
+        let a = estimate_camera(&sc.points, &noisy, &sc.sensor, &given).unwrap();
+        assert_eq!(a.sigma_px_used, Some(0.25));
+        let b = estimate_camera(&sc.points, &noisy, &sc.sensor, &Default::default()).unwrap();
+        // σ̂² = Σ‖r‖² / (2N − 8) = N rms² / 4.
+        let s = b.sigma_px_used.unwrap();
+        approx::assert_relative_eq!(s * s, 6.0 * b.rms_px * b.rms_px / 4.0, max_relative = 1e-9);
+        approx::assert_relative_eq!(
+            b.covariance.unwrap(),
+            a.covariance.unwrap() * (s * s / 0.0625),
+            max_relative = 1e-6
+        );
+        let std = a.std().unwrap();
+        assert!((std[0] / 17.5 - 0.073).abs() < 0.01, "{std:?}");
+        // 2N = p: the estimate stands, the covariance needs a given σ.
+        let o = EstimateOptions {
+            distortion: DistortionMode::Estimate {
+                k1k2: true,
+                tangential: true,
+                k3: false,
+            },
+            ..Default::default()
+        };
+        let c = estimate_camera(&sc.points, &noisy, &sc.sensor, &o).unwrap();
+        assert!(c.covariance.is_none() && c.sigma_px_used.is_none());
+        let c = estimate_camera(
+            &sc.points,
+            &noisy,
+            &sc.sensor,
+            &EstimateOptions {
+                sigma_px: Some(0.25),
+                ..o
+            },
+        )
+        .unwrap();
+        assert!(c.covariance.is_some());
+        let full = c.full_covariance.unwrap();
+        assert!(full.iter().all(|v| v.is_finite()));
+        assert!((8..12).all(|k| full[(k, k)] > 0.0) && full[(12, 12)] == 0.0);
+    }
+
+    #[test]
+    fn unobservable_direction_is_flagged_with_huge_variance() {
+        // A planar target seen fronto-parallel: f and the distance trade off exactly.
+        let sensor = Sensor::paper();
+        let intr = Intrinsics::new(16.0, 1.0).unwrap();
+        let pts: Vec<Vector3<f64>> = [
+            (0.0, 0.0),
+            (3.0, 0.5),
+            (-2.0, 2.5),
+            (1.0, -3.0),
+            (-3.5, -1.0),
+            (2.5, 3.0),
+            (-1.0, 4.0),
+        ]
+        .iter()
+        .map(|&(x, y)| Vector3::new(x, y, 0.0))
+        .collect();
+        let pose = Pose::new(
+            crate::rotation::rot_x(std::f64::consts::PI),
+            Vector3::new(0.0, 0.0, 40.0),
+        );
+        let sc = Scene::new(sensor, intr, pose, pts).unwrap();
+        let crlb_cov = crate::crlb::crlb(&sc.points, &sensor, &intr, &pose, 0.25, false).unwrap();
+        assert!(crlb_cov.iter().all(|v| v.is_finite()));
+        assert!(crlb_cov[(0, 0)].sqrt() > 1e3 * 16.0, "{}", crlb_cov[(0, 0)]);
+        let o = EstimateOptions {
+            sigma_px: Some(0.25),
+            focal_mm: Some(16.0),
+            ..Default::default()
+        };
+        // f given: observable.
+        let est = estimate_camera(&sc.points, &sc.pixels, &sensor, &o).unwrap();
+        assert!(!est.unobservable);
+        // f free from the perturbed start of a nearby pose: flagged.
+        let free = EstimateOptions {
+            focal_mm: None,
+            ..o
+        };
+        let est = refine_camera(
+            &sc.points,
+            &sc.pixels,
+            &sensor,
+            &Intrinsics::new(15.0, 1.02).unwrap(),
+            &Pose::new(pose.rotation, Vector3::new(0.3, -0.2, 37.0)),
+            &free,
+        )
+        .unwrap();
+        assert!(est.unobservable);
+        let std = est.std().unwrap();
+        assert!(std.iter().all(|v| v.is_finite()));
+        assert!(std[0] > 1e3 * 16.0, "{std:?}");
+    }
+
+    #[test]
+    fn planar_flip_gives_nearly_the_same_image() {
+        let mut rng = SceneRng::new(25);
+        let mut checked = 0;
+        for _ in 0..30 {
+            let sc = Scene::random(
+                &mut rng,
+                TargetKind::NearPlanar,
+                8,
+                (10.0, 20.0),
+                (1.0, 1.0),
+            )
+            .unwrap();
+            let Some(flip) = planar_flip(&sc.ref_from_camera, &sc.points) else {
+                continue;
+            };
+            // Flipping twice is the identity.
+            let back = planar_flip(&flip, &sc.points).unwrap();
+            approx::assert_relative_eq!(
+                back.to_matrix(),
+                sc.ref_from_camera.to_matrix(),
+                epsilon = 1e-9
+            );
+            let angle = rotation_angle(&(flip.rotation * sc.ref_from_camera.rotation.transpose()));
+            if angle < 0.1 {
+                continue;
+            }
+            // The same turn about the plane normal alone moves the image far more.
+            let (c, _, q) = principal_axes(&sc.points);
+            let turn = exp_so3(&(q.column(2) * angle));
+            let other = Pose::new(
+                turn * sc.ref_from_camera.rotation,
+                c + turn * (sc.ref_from_camera.translation - c),
+            );
+            let rms = |p: &Pose| {
+                crate::lines::rms_reprojection(
+                    &sc.sensor,
+                    &sc.intrinsics,
+                    p,
+                    &sc.points,
+                    &sc.pixels,
+                )
+                .unwrap_or(f64::INFINITY)
+            };
+            let (rf, ro) = (rms(&flip), rms(&other));
+            assert!(
+                rf < 0.25 * ro,
+                "flip {rf:.2} px, plain turn {ro:.2} px, angle {angle:.2}"
+            );
+            checked += 1;
+        }
+        assert!(checked > 10, "{checked}");
+    }
+
+    #[test]
+    fn robust_loss_resists_an_outlier() {
+        let mut rng = SceneRng::new(26);
+        let sc =
+            Scene::random(&mut rng, TargetKind::General, 12, (10.0, 20.0), (1.0, 1.0)).unwrap();
+        let mut px = sc.noisy_pixels_gaussian(&mut rng, 0.1);
+        px[3].x += 40.0;
+        let o = EstimateOptions {
+            focal_mm: Some(sc.intrinsics.focal_mm),
+            scale: Some(1.0),
+            ..Default::default()
+        };
+        let plain = estimate_camera(&sc.points, &px, &sc.sensor, &o).unwrap();
+        let robust = estimate_camera(
+            &sc.points,
+            &px,
+            &sc.sensor,
+            &EstimateOptions {
+                lm: LmOptions {
+                    loss: RobustLoss::Cauchy { scale_px: 1.0 },
+                    ..Default::default()
+                },
+                ..o
+            },
+        )
+        .unwrap();
+        let huber = estimate_camera(
+            &sc.points,
+            &px,
+            &sc.sensor,
+            &EstimateOptions {
+                lm: LmOptions {
+                    loss: RobustLoss::Huber { scale_px: 1.0 },
+                    ..Default::default()
+                },
+                ..o
+            },
+        )
+        .unwrap();
+        let (ep, er, eh) = (
+            errors(&sc, &plain)[3],
+            errors(&sc, &robust)[3],
+            errors(&sc, &huber)[3],
+        );
+        assert!(
+            er < ep / 5.0 && eh < ep,
+            "plain {ep:.2e} cauchy {er:.2e} huber {eh:.2e}"
+        );
+    }
+
+    #[test]
+    fn bad_options_and_non_convergence_are_errors() {
+        let sc = Scene::paper_150().unwrap();
+        let run = |o: EstimateOptions| estimate_camera(&sc.points, &sc.pixels, &sc.sensor, &o);
+        for v in [0.0, -0.25, f64::NAN, f64::INFINITY] {
+            let e = run(EstimateOptions {
+                sigma_px: Some(v),
+                ..Default::default()
+            });
+            assert!(
+                matches!(
+                    e,
+                    Err(Error::InvalidValue {
+                        argument: "sigma_px",
+                        ..
+                    })
+                ),
+                "{e:?}"
+            );
+            let e = run(EstimateOptions {
+                focal_mm: Some(v),
+                ..Default::default()
+            });
+            assert!(matches!(
+                e,
+                Err(Error::InvalidValue {
+                    argument: "focal_mm",
+                    ..
+                })
+            ));
+            let e = run(EstimateOptions {
+                scale: Some(v),
+                ..Default::default()
+            });
+            assert!(matches!(
+                e,
+                Err(Error::InvalidValue {
+                    argument: "scale",
+                    ..
+                })
+            ));
+        }
+        let e = run(EstimateOptions {
+            lm: LmOptions {
+                loss: RobustLoss::Huber { scale_px: -1.0 },
+                ..Default::default()
+            },
+            ..Default::default()
+        });
+        assert!(matches!(
+            e,
+            Err(Error::InvalidValue {
+                argument: "lm.loss.scale_px",
+                ..
+            })
+        ));
+        // The linear solver's checks still apply.
+        assert!(matches!(
+            estimate_camera(
+                &sc.points[..5],
+                &sc.pixels[..5],
+                &sc.sensor,
+                &Default::default()
+            ),
+            Err(Error::TooFewPoints {
+                need: 6,
+                got: 5,
+                ..
+            })
+        ));
+        let mut nan = sc.pixels.clone();
+        nan[2].y = f64::NAN;
+        assert!(matches!(
+            estimate_camera(&sc.points, &nan, &sc.sensor, &Default::default()),
+            Err(Error::NonFinite {
+                argument: "pixels",
+                ..
+            })
+        ));
+        // One iteration from noisy data cannot converge: an error with the numbers.
+        let mut rng = SceneRng::new(27);
+        let noisy = sc.noisy_pixels_uniform(&mut rng, 0.5);
+        let e = estimate_camera(
+            &sc.points,
+            &noisy,
+            &sc.sensor,
+            &EstimateOptions {
+                lm: LmOptions {
+                    max_iterations: 1,
+                    ..Default::default()
+                },
+                ..Default::default()
+            },
+        )
+        .unwrap_err();
+        assert!(matches!(e, Error::NotConverged { .. }), "{e}");
+        let msg = e.to_string();
+        assert!(
+            msg.contains("after 1 iterations") && msg.contains("cost"),
+            "{msg}"
+        );
+    }
+}
