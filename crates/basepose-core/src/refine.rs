@@ -124,7 +124,7 @@ pub struct LmOptions {
 impl Default for LmOptions {
     fn default() -> Self {
         Self {
-            max_iterations: 100,
+            max_iterations: 500,
             cost_tolerance: 1e-10,
             step_tolerance: 1e-12,
             gradient_tolerance: 1e-10,
@@ -965,21 +965,42 @@ pub fn estimate_camera(
         }
     }
     if starts.is_empty() {
-        // A known focal length still allows the pose-only starts (with S = 1 if free),
-        // e.g. near the critical configuration where the line solver has no solution.
-        if let Some(f) = options.focal_mm {
+        // The pose-only starts still work (with S = 1 if free), e.g. near the critical
+        // configuration where the line solver has no solution.
+        // Without f, scan focal lengths (vertical field of view from ~160° down to ~3°)
+        // and keep the best-reprojecting pose start: a rare fallback for noisy data where
+        // the linear solution has a point behind the camera.
+        let focals: Vec<f64> = match options.focal_mm {
+            Some(f) => vec![f],
+            None => (0..16)
+                .map(|k| 0.1 * 1.5f64.powi(k) * f64::from(sensor.height) * sensor.dy)
+                .collect(),
+        };
+        let mut best: Option<(f64, StartKind, State)> = None;
+        for f in focals {
             let ideal = Intrinsics::new(f, options.scale.unwrap_or(1.0))?;
             let intr = ideal.with_distortion(dist);
-            let und = undistort_pixels(sensor, &intr, pixels)?;
-            if let Ok(c) = pose_candidates(object_points, &und, sensor, &ideal) {
-                for (kind, pose) in c {
-                    let kind = match kind {
-                        PoseStart::Homography => StartKind::Homography,
-                        PoseStart::Dlt => StartKind::Dlt,
-                    };
-                    starts.push((kind, State { intr, pose }));
+            let Ok(und) = undistort_pixels(sensor, &intr, pixels) else {
+                continue;
+            };
+            let Ok(c) = pose_candidates(object_points, &und, sensor, &ideal) else {
+                continue;
+            };
+            for (kind, pose) in c {
+                let kind = match kind {
+                    PoseStart::Homography => StartKind::Homography,
+                    PoseStart::Dlt => StartKind::Dlt,
+                };
+                let st = State { intr, pose };
+                if let Some(cost) = reprojection_cost(sensor, &intr, &pose, object_points, pixels) {
+                    if best.as_ref().is_none_or(|(b, _, _)| cost < *b) {
+                        best = Some((cost, kind, st));
+                    }
                 }
             }
+        }
+        if let Some((_, kind, st)) = best {
+            starts.push((kind, st));
         }
     }
     if starts.is_empty() {
