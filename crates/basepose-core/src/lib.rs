@@ -10,14 +10,24 @@
 #![deny(missing_docs)]
 
 pub mod camera;
+pub mod crlb;
 pub mod error;
 pub mod interop;
 pub mod lines;
+pub mod montecarlo;
+pub mod pnp;
 pub mod pose;
+pub mod refine;
 pub mod rotation;
 pub mod scene;
 
 pub use camera::{Distortion, Intrinsics, Sensor};
+pub use crlb::{crlb, PrecisionSummary};
 pub use error::{Error, ErrorKind, Result};
 pub use lines::{solve_lines, CameraEstimate, LineMethod, LineOptions};
+pub use pnp::solve_pose_linear;
 pub use pose::Pose;
+pub use refine::{
+    estimate_camera, planar_flip, refine_camera, DistortionMode, EstimateOptions, LmOptions, LmReport, RobustLoss,
+    StartKind, StopReason,
+};

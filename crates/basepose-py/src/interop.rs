@@ -29,10 +29,7 @@ fn ref_from_camera_from_rvec_tvec<'py>(
 
 /// OpenCV's (rvec, tvec), i.e. camera_from_ref, of a ref_from_camera pose (4x4).
 #[pyfunction]
-fn rvec_tvec_from_ref_from_camera<'py>(
-    py: Python<'py>,
-    ref_from_camera: &Bound<'py, PyAny>,
-) -> PyResult<Pair<'py>> {
+fn rvec_tvec_from_ref_from_camera<'py>(py: Python<'py>, ref_from_camera: &Bound<'py, PyAny>) -> PyResult<Pair<'py>> {
     let p = pose_arg(ref_from_camera, "ref_from_camera")?;
     let (r, t) = interop::rvec_tvec_from_ref_from_camera(&p);
     Ok((to_array1(py, &r), to_array1(py, &t)))
@@ -52,10 +49,7 @@ fn pose_from_position_quat_xyzw<'py>(
 
 /// The ROS-style (position (3,), quaternion (x, y, z, w) with w >= 0) of a 4x4 pose.
 #[pyfunction]
-fn position_quat_xyzw_from_pose<'py>(
-    py: Python<'py>,
-    pose: &Bound<'py, PyAny>,
-) -> PyResult<Pair<'py>> {
+fn position_quat_xyzw_from_pose<'py>(py: Python<'py>, pose: &Bound<'py, PyAny>) -> PyResult<Pair<'py>> {
     let p = pose_arg(pose, "pose")?;
     let (t, q) = interop::position_quat_xyzw_from_pose(&p);
     Ok((to_array1(py, &t), to_array1(py, &q)))
