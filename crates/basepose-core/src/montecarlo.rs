@@ -424,17 +424,10 @@ mod tests {
         }
     }
 
+    /// The full size: 500 trials per configuration on the five Table 3 views and
+    /// 20 random scenes of each kind (about a minute in the optimised test profile;
+    /// `--nocapture` prints the table).
     #[test]
-    fn accuracy_at_the_cramer_rao_bound_small() {
-        // Debug-mode size (nalgebra unoptimised is ~1000x slower than release): the 150°
-        // view and two random scenes of each kind; the full size is the ignored test below.
-        accuracy(40, &[1], 2);
-    }
-
-    /// The full size (500 trials per configuration); run with
-    /// `cargo test -p basepose-core --release -- --ignored accuracy_full --nocapture`.
-    #[test]
-    #[ignore]
     fn accuracy_at_the_cramer_rao_bound_full() {
         accuracy(500, &[0, 1, 2, 3, 4], 20);
     }
