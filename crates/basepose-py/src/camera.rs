@@ -185,7 +185,8 @@ impl PyCameraEstimate {
         self.inner.rms_px
     }
     /// Covariance (8x8) of (f, S, dtheta_x, dtheta_y, dtheta_z, Tx, Ty, Tz) with
-    /// R = exp([dtheta]x) R_hat; None for the linear solver.
+    /// R = exp([dtheta]x) R_hat; parameters held fixed have zero rows; None for the linear
+    /// solver.
     #[getter]
     fn covariance<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
         self.inner.covariance.as_ref().map(|c| to_array(py, c))
@@ -197,6 +198,31 @@ impl PyCameraEstimate {
             let d: Vec<f64> = c.diagonal().iter().map(|v| v.max(0.0).sqrt()).collect();
             to_array1(py, &d)
         })
+    }
+    /// True when some direction of the estimate is not determined by the data (e.g. the
+    /// critical configuration): its variance is then huge and not to be trusted.
+    #[getter]
+    fn unobservable(&self) -> bool {
+        self.inner.unobservable
+    }
+    /// The pixel noise sigma behind the covariance (given, or estimated from the residual).
+    #[getter]
+    fn sigma_px(&self) -> Option<f64> {
+        self.inner.sigma_px_used
+    }
+    /// The refinement report (iterations, initial_cost, final_cost, stop, start,
+    /// starts_refined) as a dict; None for the linear solver.
+    #[getter]
+    fn report<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, pyo3::types::PyDict>>> {
+        let Some(r) = &self.inner.report else { return Ok(None) };
+        let d = pyo3::types::PyDict::new(py);
+        d.set_item("iterations", r.iterations)?;
+        d.set_item("initial_cost", r.initial_cost)?;
+        d.set_item("final_cost", r.final_cost)?;
+        d.set_item("stop", r.stop.name())?;
+        d.set_item("start", r.start.name())?;
+        d.set_item("starts_refined", r.starts_refined)?;
+        Ok(Some(d))
     }
     /// Singular values of the line-plane constraint matrix, descending.
     #[getter]

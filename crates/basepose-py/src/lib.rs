@@ -7,6 +7,7 @@ mod convert;
 mod errors;
 mod interop;
 mod lines;
+mod refine;
 mod rotation;
 
 use pyo3::prelude::*;
@@ -18,6 +19,7 @@ fn _basepose(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     camera::register(m)?;
     lines::register(m)?;
+    refine::register(m)?;
     interop::register(m)?;
     rotation::register(m)?;
     Ok(())

@@ -1,7 +1,7 @@
 """Type stubs of the compiled core of basepose (checked against the built module by
 ``mypy.stubtest`` in the test command)."""
 
-from typing import Optional, Sequence, Tuple, Union, final
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union, final
 
 
 import numpy as np
@@ -74,6 +74,12 @@ class CameraEstimate:
     @property
     def std(self) -> Optional[_FloatArray]: ...
     @property
+    def unobservable(self) -> bool: ...
+    @property
+    def sigma_px(self) -> Optional[float]: ...
+    @property
+    def report(self) -> Optional[Dict[str, Any]]: ...
+    @property
     def singular_values(self) -> _FloatArray: ...
     @property
     def method(self) -> str: ...
@@ -112,3 +118,42 @@ def ref_from_camera_from_rvec_tvec(rvec: _ArrayLike, tvec: _ArrayLike) -> _Float
 def rvec_tvec_from_ref_from_camera(ref_from_camera: _ArrayLike) -> Tuple[_FloatArray, _FloatArray]: ...
 def pose_from_position_quat_xyzw(position: _ArrayLike, quat_xyzw: _ArrayLike) -> _FloatArray: ...
 def position_quat_xyzw_from_pose(pose: _ArrayLike) -> Tuple[_FloatArray, _FloatArray]: ...
+def estimate_camera(
+    object_points: _ArrayLike,
+    pixels: _ArrayLike,
+    sensor: Sensor,
+    *,
+    focal_mm: Optional[float] = None,
+    scale: Optional[float] = None,
+    distortion: Optional[_ArrayLike] = None,
+    estimate_distortion: Optional[str] = None,
+    sigma_px: Optional[float] = None,
+    loss: str = "none",
+    loss_scale_px: float = 1.0,
+    max_iterations: Optional[int] = None,
+) -> CameraEstimate: ...
+def estimate_camera_batch(
+    object_points: _ArrayLike,
+    pixels: _ArrayLike,
+    sensor: Sensor,
+    *,
+    focal_mm: Optional[float] = None,
+    scale: Optional[float] = None,
+    distortion: Optional[_ArrayLike] = None,
+    estimate_distortion: Optional[str] = None,
+    sigma_px: Optional[float] = None,
+    loss: str = "none",
+    loss_scale_px: float = 1.0,
+    max_iterations: Optional[int] = None,
+) -> List[Union[CameraEstimate, BaseposeError]]: ...
+def crlb(
+    object_points: _ArrayLike,
+    sensor: Sensor,
+    focal_mm: float,
+    scale: float,
+    pose: _ArrayLike,
+    sigma_px: float,
+    *,
+    fix_intrinsics: bool = False,
+    distortion: Optional[_ArrayLike] = None,
+) -> _FloatArray: ...

@@ -1,0 +1,261 @@
+//! Bindings of `basepose_core::refine` and `basepose_core::crlb`: the maximum-likelihood
+//! camera estimate (linear starts + Levenberg-Marquardt), its batch form and the
+//! Cramér-Rao bound.
+
+use basepose_core::camera::{Intrinsics, Sensor};
+use basepose_core::refine::{self, DistortionMode, EstimateOptions, LmOptions, RobustLoss};
+use nalgebra::{Vector2, Vector3};
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray2};
+use pyo3::prelude::*;
+
+use crate::camera::{distortion_arg, PyCameraEstimate, PySensor};
+use crate::convert::{finite, points3, pose as pose_arg};
+use crate::errors::{invalid, to_py, IntoPy};
+
+/// Builds the options shared by `estimate_camera` and `estimate_camera_batch`.
+#[allow(clippy::too_many_arguments)]
+fn options(
+    focal_mm: Option<f64>,
+    scale: Option<f64>,
+    distortion: Option<&Bound<'_, PyAny>>,
+    estimate_distortion: Option<&str>,
+    sigma_px: Option<f64>,
+    loss: &str,
+    loss_scale_px: f64,
+    max_iterations: Option<usize>,
+) -> PyResult<EstimateOptions> {
+    for (name, v) in [("focal_mm", focal_mm), ("scale", scale), ("sigma_px", sigma_px)] {
+        if let Some(v) = v {
+            finite(&[(name, v)])?;
+        }
+    }
+    let given = distortion.filter(|d| !d.is_none());
+    let mode = match (given, estimate_distortion) {
+        (Some(_), Some(_)) => {
+            return Err(invalid("distortion", "give either distortion coefficients or estimate_distortion, not both"))
+        }
+        (Some(d), None) => DistortionMode::Given(distortion_arg(Some(d))?),
+        (None, None) => DistortionMode::None,
+        (None, Some("radial")) => DistortionMode::Estimate { k1k2: true, tangential: false, k3: false },
+        (None, Some("radial+tangential")) => DistortionMode::Estimate { k1k2: true, tangential: true, k3: false },
+        (None, Some("full")) => DistortionMode::Estimate { k1k2: true, tangential: true, k3: true },
+        (None, Some(other)) => {
+            return Err(invalid(
+                "estimate_distortion",
+                format!("{other:?} is not one of \"radial\" (k1, k2), \"radial+tangential\" (k1, k2, p1, p2), \"full\" (k1, k2, p1, p2, k3)"),
+            ))
+        }
+    };
+    finite(&[("loss_scale_px", loss_scale_px)])?;
+    let loss = match loss {
+        "none" => RobustLoss::None,
+        "huber" => RobustLoss::Huber {
+            scale_px: loss_scale_px,
+        },
+        "cauchy" => RobustLoss::Cauchy {
+            scale_px: loss_scale_px,
+        },
+        other => {
+            return Err(invalid(
+                "loss",
+                format!("{other:?} is not one of \"none\", \"huber\", \"cauchy\""),
+            ))
+        }
+    };
+    let mut lm = LmOptions {
+        loss,
+        ..LmOptions::default()
+    };
+    if let Some(m) = max_iterations {
+        if m == 0 {
+            return Err(invalid("max_iterations", "must be >= 1"));
+        }
+        lm.max_iterations = m;
+    }
+    Ok(EstimateOptions {
+        focal_mm,
+        scale,
+        distortion: mode,
+        sigma_px,
+        lm,
+        ..EstimateOptions::default()
+    })
+}
+
+/// The maximum-likelihood camera estimate: linear starts (line-plane, planar variant,
+/// planar flip) refined by Levenberg-Marquardt on the pixel reprojection error; the
+/// lowest cost wins. `focal_mm` / `scale` given are held fixed (both: pose only).
+/// `distortion`: known (k1, k2, p1, p2, k3) coefficients; `estimate_distortion`: "radial",
+/// "radial+tangential" or "full" to estimate them. `sigma_px`: the pixel noise for the
+/// covariance (default: estimated from the residual). `loss`: "none", "huber", "cauchy"
+/// with `loss_scale_px`. Raises ConvergenceError when LM does not converge.
+#[pyfunction]
+#[pyo3(signature = (object_points, pixels, sensor, *, focal_mm=None, scale=None, distortion=None,
+    estimate_distortion=None, sigma_px=None, loss="none", loss_scale_px=1.0, max_iterations=None))]
+#[allow(clippy::too_many_arguments)]
+fn estimate_camera(
+    py: Python<'_>,
+    object_points: &Bound<'_, PyAny>,
+    pixels: &Bound<'_, PyAny>,
+    sensor: &PySensor,
+    focal_mm: Option<f64>,
+    scale: Option<f64>,
+    distortion: Option<&Bound<'_, PyAny>>,
+    estimate_distortion: Option<&str>,
+    sigma_px: Option<f64>,
+    loss: &str,
+    loss_scale_px: f64,
+    max_iterations: Option<usize>,
+) -> PyResult<PyCameraEstimate> {
+    let pts = points3(object_points, "object_points")?;
+    let px = crate::convert::points2(pixels, "pixels")?;
+    let opts = options(
+        focal_mm,
+        scale,
+        distortion,
+        estimate_distortion,
+        sigma_px,
+        loss,
+        loss_scale_px,
+        max_iterations,
+    )?;
+    let s = sensor.inner;
+    let est = py.detach(|| refine::estimate_camera(&pts, &px, &s, &opts)).py_err()?;
+    Ok(PyCameraEstimate { inner: est, sensor: s })
+}
+
+/// Reads an (M, N, 2) pixel array into frames.
+fn frames(obj: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<Vec<Vector2<f64>>>> {
+    let arr = obj
+        .extract::<numpy::PyArrayLikeDyn<'_, f64, numpy::AllowTypeChange>>()
+        .map_err(|e| pyo3::exceptions::PyTypeError::new_err(format!("pixels: expected an array of numbers ({e})")))?;
+    let view = arr.as_array();
+    let shape = view.shape().to_vec();
+    if shape.len() != 3 || shape[1] != n || shape[2] != 2 {
+        return Err(invalid(
+            "pixels",
+            format!("has shape {shape:?}, expected (M, {n}, 2) for {n} object points"),
+        ));
+    }
+    let mut out = Vec::with_capacity(shape[0]);
+    for m in 0..shape[0] {
+        // Non-finite pixels are reported per frame by the core (as that frame's error).
+        out.push((0..n).map(|i| Vector2::new(view[[m, i, 0]], view[[m, i, 1]])).collect());
+    }
+    Ok(out)
+}
+
+/// `estimate_camera` on M frames of one target in one call, in parallel without the GIL.
+/// `pixels` is (M, N, 2). Returns a list with, per frame, a CameraEstimate or the
+/// BaseposeError instance that frame raised (a bad frame does not stop the others).
+#[pyfunction]
+#[pyo3(signature = (object_points, pixels, sensor, *, focal_mm=None, scale=None, distortion=None,
+    estimate_distortion=None, sigma_px=None, loss="none", loss_scale_px=1.0, max_iterations=None))]
+#[allow(clippy::too_many_arguments)]
+fn estimate_camera_batch(
+    py: Python<'_>,
+    object_points: &Bound<'_, PyAny>,
+    pixels: &Bound<'_, PyAny>,
+    sensor: &PySensor,
+    focal_mm: Option<f64>,
+    scale: Option<f64>,
+    distortion: Option<&Bound<'_, PyAny>>,
+    estimate_distortion: Option<&str>,
+    sigma_px: Option<f64>,
+    loss: &str,
+    loss_scale_px: f64,
+    max_iterations: Option<usize>,
+) -> PyResult<Vec<Py<PyAny>>> {
+    let pts = points3(object_points, "object_points")?;
+    let all = frames(pixels, pts.len())?;
+    let opts = options(
+        focal_mm,
+        scale,
+        distortion,
+        estimate_distortion,
+        sigma_px,
+        loss,
+        loss_scale_px,
+        max_iterations,
+    )?;
+    let s = sensor.inner;
+    let results = py.detach(|| run_parallel(&pts, &all, &s, &opts));
+    results
+        .into_iter()
+        .map(|r| match r {
+            Ok(est) => Ok(Py::new(py, PyCameraEstimate { inner: est, sensor: s })?.into_any()),
+            Err(e) => Ok(to_py(e).into_value(py).into_any()),
+        })
+        .collect()
+}
+
+/// Runs the frames on all cores; results keep the frame order.
+fn run_parallel(
+    pts: &[Vector3<f64>],
+    frames: &[Vec<Vector2<f64>>],
+    sensor: &Sensor,
+    opts: &EstimateOptions,
+) -> Vec<basepose_core::Result<basepose_core::lines::CameraEstimate>> {
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(frames.len().max(1));
+    let chunk = frames.len().div_ceil(threads.max(1)).max(1);
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = frames
+            .chunks(chunk)
+            .map(|part| {
+                scope.spawn(move || {
+                    part.iter()
+                        .map(|px| refine::estimate_camera(pts, px, sensor, opts))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| {
+                h.join().unwrap_or_else(|_| {
+                    vec![Err(basepose_core::Error::Degenerate {
+                        what: "estimate_camera_batch",
+                        reason: "a worker thread failed".into(),
+                    })]
+                })
+            })
+            .collect()
+    })
+}
+
+/// The Cramér-Rao covariance of a planned view: 8x8 over (f, S, dtheta, T), or 6x6 over
+/// (dtheta, T) with `fix_intrinsics=True`, for i.i.d. pixel noise `sigma_px`. `pose` is
+/// ref_from_camera (4x4).
+#[pyfunction]
+#[pyo3(signature = (object_points, sensor, focal_mm, scale, pose, sigma_px, *, fix_intrinsics=false, distortion=None))]
+#[allow(clippy::too_many_arguments)]
+fn crlb<'py>(
+    py: Python<'py>,
+    object_points: &Bound<'py, PyAny>,
+    sensor: &PySensor,
+    focal_mm: f64,
+    scale: f64,
+    pose: &Bound<'py, PyAny>,
+    sigma_px: f64,
+    fix_intrinsics: bool,
+    distortion: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let pts = points3(object_points, "object_points")?;
+    let p = pose_arg(pose, "pose")?;
+    let intr = Intrinsics::new(focal_mm, scale)
+        .py_err()?
+        .with_distortion(distortion_arg(distortion)?);
+    let c = basepose_core::crlb::crlb(&pts, &sensor.inner, &intr, &p, sigma_px, fix_intrinsics).py_err()?;
+    Ok(Array2::from_shape_fn((c.nrows(), c.ncols()), |(i, j)| c[(i, j)]).into_pyarray(py))
+}
+
+/// Registers the functions on the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(estimate_camera, m)?)?;
+    m.add_function(wrap_pyfunction!(estimate_camera_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(crlb, m)?)?;
+    Ok(())
+}
