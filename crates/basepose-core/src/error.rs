@@ -222,6 +222,24 @@ pub enum Error {
         /// Details (best candidate score, ...).
         reason: String,
     },
+    /// Image bytes or a file could not be decoded.
+    #[error("{source_name}: cannot decode the image: {message}")]
+    ImageDecode {
+        /// File name, or "<bytes>".
+        source_name: String,
+        /// What the decoder said.
+        message: String,
+    },
+    /// The target is only partly in view: its outline touches the image (or ROI) border.
+    #[error("{what} is clipped by the image border: corners {vertices:?} of its outline lie on the border ({detail})")]
+    Clipped {
+        /// What was searched for.
+        what: &'static str,
+        /// Indices (in the outline's cyclic order) of the corners on the border.
+        vertices: Vec<usize>,
+        /// The corner positions in pixels, and what is inside.
+        detail: String,
+    },
 }
 
 impl Error {
@@ -235,6 +253,7 @@ impl Error {
             | Error::InvalidValue { .. }
             | Error::UnknownChoice { .. }
             | Error::NotRigid { .. }
+            | Error::ImageDecode { .. }
             | Error::JointCount { .. }
             | Error::JointLimit { .. } => ErrorKind::InvalidInput,
             Error::DuplicatePoints { .. }
@@ -243,7 +262,9 @@ impl Error {
             | Error::PaperFormSingular { .. }
             | Error::BehindCamera { .. }
             | Error::Degenerate { .. } => ErrorKind::Degenerate,
-            Error::UnknownLink { .. } | Error::NotFound { .. } => ErrorKind::NotFound,
+            Error::UnknownLink { .. } | Error::NotFound { .. } | Error::Clipped { .. } => {
+                ErrorKind::NotFound
+            }
             Error::NotBelow { .. } | Error::Parse { .. } => ErrorKind::Config,
             Error::NotConverged { .. } => ErrorKind::Convergence,
         }

@@ -11,12 +11,16 @@
 
 pub mod camera;
 pub mod error;
+pub mod gray;
 pub mod lines;
 pub mod pose;
+pub mod render;
 pub mod rotation;
 pub mod scene;
 
 pub use camera::{Distortion, Intrinsics, Sensor};
 pub use error::{Error, ErrorKind, Result};
+pub use gray::{decode_image, read_image, GrayImage};
 pub use lines::{solve_lines, CameraEstimate, LineMethod, LineOptions};
 pub use pose::Pose;
+pub use render::{render_polygons, render_target, Antialias, Polarity, RenderOptions};

@@ -1,0 +1,220 @@
+//! 8-bit grayscale images: the one image type of basepose ([`GrayImage`], row-major, what
+//! the Python side sees as an `(H, W)` uint8 array), decoding of PNG, JPEG, PGM/PPM, TIFF
+//! and BMP bytes through the `image` crate (16-bit and colour images are converted to 8-bit
+//! gray, not rejected), and PNG encoding.
+//!
+//! Pixel convention (as everywhere in basepose): pixel (column c, row r) is the square
+//! `[c − 0.5, c + 0.5] × [r − 0.5, r + 0.5]`, its centre at (c, r).
+
+use std::path::Path;
+
+use crate::error::{Error, Result};
+
+/// An 8-bit grayscale image, row-major: the value of pixel (column c, row r) is
+/// `data[r * width + c]`.
+#[derive(Clone, PartialEq, Eq)]
+pub struct GrayImage {
+    /// Number of columns.
+    pub width: u32,
+    /// Number of rows.
+    pub height: u32,
+    /// `width * height` grey levels, row after row.
+    pub data: Vec<u8>,
+}
+
+impl std::fmt::Debug for GrayImage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "GrayImage({}×{})", self.width, self.height)
+    }
+}
+
+impl GrayImage {
+    /// An image from its rows; fails unless `data.len() == width * height`.
+    pub fn new(width: u32, height: u32, data: Vec<u8>) -> Result<Self> {
+        let image = Self {
+            width,
+            height,
+            data,
+        };
+        image.check_shape()?;
+        Ok(image)
+    }
+
+    /// An image filled with one grey level.
+    pub fn filled(width: u32, height: u32, value: u8) -> Self {
+        Self {
+            width,
+            height,
+            data: vec![value; width as usize * height as usize],
+        }
+    }
+
+    /// Checks that the buffer matches the size and that neither side is zero.
+    pub fn check_shape(&self) -> Result<()> {
+        let expected = self.width as usize * self.height as usize;
+        if self.width == 0 || self.height == 0 {
+            return Err(Error::BadShape {
+                argument: "image".into(),
+                expected: "width > 0 and height > 0".into(),
+                got: format!("{}×{} (width×height)", self.width, self.height),
+            });
+        }
+        if self.data.len() != expected {
+            return Err(Error::BadShape {
+                argument: "image.data".into(),
+                expected: format!("{expected} bytes ({}×{})", self.width, self.height),
+                got: format!("{} bytes", self.data.len()),
+            });
+        }
+        Ok(())
+    }
+
+    /// The grey level of pixel (column `c`, row `r`), or `None` outside the image.
+    #[inline]
+    pub fn get(&self, c: u32, r: u32) -> Option<u8> {
+        if c < self.width && r < self.height {
+            self.data
+                .get(r as usize * self.width as usize + c as usize)
+                .copied()
+        } else {
+            None
+        }
+    }
+
+    /// Encodes the image as an 8-bit grayscale PNG.
+    pub fn to_png(&self) -> Result<Vec<u8>> {
+        use image::ImageEncoder;
+        self.check_shape()?;
+        let mut out = Vec::new();
+        image::codecs::png::PngEncoder::new(&mut out)
+            .write_image(
+                &self.data,
+                self.width,
+                self.height,
+                image::ExtendedColorType::L8,
+            )
+            .map_err(|e| Error::ImageDecode {
+                source_name: "<png encoder>".into(),
+                message: e.to_string(),
+            })?;
+        Ok(out)
+    }
+}
+
+/// Decodes image bytes (PNG, JPEG, PGM/PPM, TIFF, BMP; the format is guessed from the
+/// content) to 8-bit gray. Colour is converted with the Rec. 709 luma weights and 16-bit
+/// samples are rounded to 8 bits (the `image` crate's conversions).
+///
+/// # Errors
+/// [`Error::ImageDecode`] for unknown, corrupt or truncated data; [`Error::BadShape`] for
+/// an image with a zero side.
+pub fn decode_image(bytes: &[u8]) -> Result<GrayImage> {
+    decode_named(bytes, "<bytes>")
+}
+
+/// Reads and decodes an image file (see [`decode_image`]); errors name the file.
+pub fn read_image(path: &Path) -> Result<GrayImage> {
+    let name = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| Error::ImageDecode {
+        source_name: name.clone(),
+        message: e.to_string(),
+    })?;
+    decode_named(&bytes, &name)
+}
+
+fn decode_named(bytes: &[u8], name: &str) -> Result<GrayImage> {
+    if bytes.is_empty() {
+        return Err(Error::ImageDecode {
+            source_name: name.into(),
+            message: "no data (0 bytes)".into(),
+        });
+    }
+    let dynamic = image::load_from_memory(bytes).map_err(|e| Error::ImageDecode {
+        source_name: name.into(),
+        message: e.to_string(),
+    })?;
+    let luma = dynamic.to_luma8();
+    let (width, height) = luma.dimensions();
+    GrayImage::new(width, height, luma.into_raw())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn encode(img: image::DynamicImage, format: image::ImageFormat) -> Vec<u8> {
+        let mut out = std::io::Cursor::new(Vec::new());
+        img.write_to(&mut out, format).unwrap();
+        out.into_inner()
+    }
+
+    #[test]
+    fn png_round_trip_is_exact() {
+        let data: Vec<u8> = (0..(17 * 9)).map(|i| (i * 7 % 256) as u8).collect();
+        let img = GrayImage::new(17, 9, data).unwrap();
+        let back = decode_image(&img.to_png().unwrap()).unwrap();
+        assert_eq!(back, img);
+    }
+
+    #[test]
+    fn sixteen_bit_and_colour_are_converted() {
+        let g16 = image::ImageBuffer::<image::Luma<u16>, _>::from_fn(4, 3, |x, y| {
+            image::Luma([(x * 10000 + y * 3000) as u16])
+        });
+        let bytes = encode(
+            image::DynamicImage::ImageLuma16(g16),
+            image::ImageFormat::Png,
+        );
+        let img = decode_image(&bytes).unwrap();
+        assert_eq!((img.width, img.height), (4, 3));
+        // 30000 / 65535 * 255 = 116.7
+        assert!((i32::from(img.get(3, 0).unwrap()) - 117).abs() <= 1);
+
+        let rgb = image::RgbImage::from_fn(5, 2, |x, _| image::Rgb([200, 200, (x * 50) as u8]));
+        for format in [
+            image::ImageFormat::Png,
+            image::ImageFormat::Bmp,
+            image::ImageFormat::Tiff,
+            image::ImageFormat::Pnm,
+        ] {
+            let bytes = encode(image::DynamicImage::ImageRgb8(rgb.clone()), format);
+            let img = decode_image(&bytes).unwrap();
+            assert_eq!((img.width, img.height), (5, 2), "{format:?}");
+            // Luma of (200, 200, 0) is 0.2126*200 + 0.7152*200 = 185.6
+            assert!((i32::from(img.get(0, 0).unwrap()) - 186).abs() <= 1);
+        }
+        let jpeg = encode(
+            image::DynamicImage::ImageRgb8(rgb),
+            image::ImageFormat::Jpeg,
+        );
+        assert_eq!(decode_image(&jpeg).unwrap().width, 5);
+    }
+
+    #[test]
+    fn corrupt_truncated_and_empty_bytes_are_errors() {
+        let img = GrayImage::filled(8, 8, 100);
+        let png = img.to_png().unwrap();
+        for bad in [
+            &png[..png.len() / 2],
+            &png[..8],
+            b"not an image".as_slice(),
+            &[],
+        ] {
+            let err = decode_image(bad).unwrap_err();
+            assert!(matches!(err, Error::ImageDecode { .. }), "{err}");
+            assert_eq!(err.kind(), crate::ErrorKind::InvalidInput);
+        }
+        let err = read_image(Path::new("/nonexistent/x.png")).unwrap_err();
+        assert!(err.to_string().contains("/nonexistent/x.png"));
+    }
+
+    #[test]
+    fn zero_size_and_wrong_length_are_rejected() {
+        assert!(matches!(
+            GrayImage::new(0, 5, vec![]),
+            Err(Error::BadShape { .. })
+        ));
+        let err = GrayImage::new(3, 3, vec![0; 8]).unwrap_err();
+        assert!(err.to_string().contains("9 bytes"), "{err}");
+    }
+}
