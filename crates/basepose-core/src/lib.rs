@@ -12,6 +12,7 @@
 pub mod camera;
 pub mod error;
 pub mod gray;
+pub mod hexagon;
 pub mod lines;
 pub mod pose;
 pub mod render;
@@ -21,6 +22,10 @@ pub mod scene;
 pub use camera::{Distortion, Intrinsics, Sensor};
 pub use error::{Error, ErrorKind, Result};
 pub use gray::{decode_image, read_image, GrayImage};
+pub use hexagon::{
+    detect_hexagon, lines_estimator, match_vertices, DetectOptions, Detection, DetectionReport,
+    LabelFit, Labelling, MatchOptions, Roi, SideFit, Subpixel, VertexMatch,
+};
 pub use lines::{solve_lines, CameraEstimate, LineMethod, LineOptions};
 pub use pose::Pose;
 pub use render::{render_polygons, render_target, Antialias, Polarity, RenderOptions};

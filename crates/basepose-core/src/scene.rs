@@ -225,6 +225,139 @@ impl Scene {
         }
     }
 
+    /// A random view of a given target (e.g. [`paper_bolt`]) on the paper's sensor with
+    /// f = [`PAPER_FOCAL_MM`], S = 1: the camera looks from the side of `normal` (the
+    /// target's outward face normal in {R}) tilted by up to `max_tilt_deg` from it, at any
+    /// roll about its optical axis, from the distance at which the projected target's
+    /// diameter (largest distance between two projected points) is uniform in `span_px`,
+    /// with the target shifted to a random place at least 4 px inside the image.
+    ///
+    /// # Errors
+    /// [`Error::Degenerate`](crate::Error::Degenerate) when 1000 draws found no view that
+    /// fits in the image (e.g. a span larger than the image).
+    pub fn random_view(
+        rng: &mut SceneRng,
+        points: &[Vector3<f64>],
+        normal: &Vector3<f64>,
+        span_px: (f64, f64),
+        max_tilt_deg: f64,
+    ) -> Result<Self> {
+        let sensor = Sensor::paper();
+        let intr = Intrinsics::new(PAPER_FOCAL_MM, 1.0)?;
+        let n = points.len().max(1) as f64;
+        let centroid = points.iter().sum::<Vector3<f64>>() / n;
+        let normal = normal.try_normalize(1e-12).unwrap_or(Vector3::z());
+        let diameter = |pix: &[Vector2<f64>]| {
+            let mut d: f64 = 0.0;
+            for (i, a) in pix.iter().enumerate() {
+                for b in &pix[i + 1..] {
+                    d = d.max((a - b).norm());
+                }
+            }
+            d
+        };
+        let size = {
+            let mut d: f64 = 0.0;
+            for (i, a) in points.iter().enumerate() {
+                for b in &points[i + 1..] {
+                    d = d.max((a - b).norm());
+                }
+            }
+            d.max(1e-12)
+        };
+        for _ in 0..1000 {
+            let want = rng.range(span_px.0, span_px.1);
+            // Tilt: a rotation about an axis perpendicular to the normal.
+            let helper = if normal.x.abs() < 0.9 {
+                Vector3::x()
+            } else {
+                Vector3::y()
+            };
+            let e1 = normal.cross(&helper).normalize();
+            let e2 = normal.cross(&e1);
+            let az = rng.range(0.0, std::f64::consts::TAU);
+            let axis = e1 * az.cos() + e2 * az.sin();
+            // cos(tilt) uniform: views uniform over the spherical cap.
+            let cmin = max_tilt_deg.to_radians().cos();
+            let tilt = rng.range(cmin, 1.0).clamp(-1.0, 1.0).acos();
+            let view_dir = -(exp_so3(&(axis * tilt)) * normal);
+            let h = if view_dir.x.abs() < 0.9 {
+                Vector3::x()
+            } else {
+                Vector3::y()
+            };
+            let x0 = view_dir.cross(&h).normalize();
+            let y0 = view_dir.cross(&x0);
+            let roll = rng.range(-std::f64::consts::PI, std::f64::consts::PI);
+            let (s, c) = roll.sin_cos();
+            let xa = x0 * c + y0 * s;
+            let ya = view_dir.cross(&xa);
+            let rot = nalgebra::Matrix3::from_columns(&[xa, ya, view_dir]);
+            let mut distance = size * intr.fy(&sensor) / want;
+            let mut pose = Pose::new(rot, centroid - view_dir * distance);
+            // The diameter scales nearly as 1/distance: two corrections reach the span.
+            for _ in 0..2 {
+                let Ok(pix) = project_points(&sensor, &intr, &pose, points) else {
+                    break;
+                };
+                distance *= diameter(&pix) / want;
+                pose = Pose::new(rot, centroid - view_dir * distance);
+            }
+            let Ok(pix) = project_points(&sensor, &intr, &pose, points) else {
+                continue;
+            };
+            let (mut lo, mut hi) = (
+                Vector2::repeat(f64::INFINITY),
+                Vector2::repeat(f64::NEG_INFINITY),
+            );
+            for p in &pix {
+                lo = lo.inf(p);
+                hi = hi.sup(p);
+            }
+            let margin = 4.0;
+            let room_x = (margin - lo.x, f64::from(sensor.width) - 1.0 - margin - hi.x);
+            let room_y = (
+                margin - lo.y,
+                f64::from(sensor.height) - 1.0 - margin - hi.y,
+            );
+            if room_x.0 > room_x.1 || room_y.0 > room_y.1 {
+                continue;
+            }
+            // Shift the camera in its image plane: a pixel shift δ needs −δ z / fx.
+            let shift = Vector2::new(rng.range(room_x.0, room_x.1), rng.range(room_y.0, room_y.1));
+            let depth = distance;
+            let moved = pose.translation
+                - xa * (shift.x * depth / intr.fx(&sensor))
+                - ya * (shift.y * depth / intr.fy(&sensor));
+            let pose = Pose::new(rot, moved);
+            if let Ok(scene) = Scene::new(sensor, intr, pose, points.to_vec()) {
+                let inside = scene.pixels.iter().all(|p| {
+                    p.x >= 3.0
+                        && p.y >= 3.0
+                        && p.x <= f64::from(sensor.width) - 4.0
+                        && p.y <= f64::from(sensor.height) - 4.0
+                });
+                let d = diameter(&scene.pixels);
+                if inside && d >= 0.97 * span_px.0 && d <= 1.03 * span_px.1 {
+                    return Ok(scene);
+                }
+            }
+        }
+        Err(crate::error::Error::Degenerate {
+            what: "Scene::random_view",
+            reason: format!(
+                "no view with a span in [{}, {}] px fits in the image after 1000 draws",
+                span_px.0, span_px.1
+            ),
+        })
+    }
+
+    /// A random view of the paper's bolt ([`Scene::random_view`] with the face normal +z,
+    /// a span of 150–500 px and a tilt of up to 60°).
+    pub fn random_paper_view(rng: &mut SceneRng) -> Result<Self> {
+        Self::random_view(rng, &paper_bolt(), &Vector3::z(), (150.0, 500.0), 60.0)
+    }
+
     /// The pixels with i.i.d. zero-mean uniform noise of standard deviation `sigma_px`
     /// (half-width σ√3) on each coordinate.
     pub fn noisy_pixels_uniform(&self, rng: &mut SceneRng, sigma_px: f64) -> Vec<Vector2<f64>> {
@@ -254,6 +387,24 @@ mod tests {
             let s = Scene::paper(view).unwrap();
             let inside = s.pixels.iter().all(|p| s.sensor.contains(p));
             assert_eq!(inside, view != 2, "view {view}: {:?}", s.pixels);
+        }
+    }
+
+    #[test]
+    fn random_paper_views_span_the_requested_range() {
+        let mut rng = SceneRng::new(5);
+        for _ in 0..20 {
+            let s = Scene::random_paper_view(&mut rng).unwrap();
+            let mut d: f64 = 0.0;
+            for a in &s.pixels {
+                for b in &s.pixels {
+                    d = d.max((a - b).norm());
+                }
+            }
+            assert!((145.0..=515.0).contains(&d), "span {d}");
+            assert!(s.pixels.iter().all(|p| s.sensor.contains(p)));
+            // The camera is on the +z side of the bolt, looking at it.
+            assert!(s.ref_from_camera.translation.z > 0.0);
         }
     }
 

@@ -1,0 +1,1675 @@
+//! Hexagon detection at sub-pixel accuracy, and the correspondence of the detected corners
+//! with the model vertices (SPEC §6, issue 5).
+//!
+//! # Detection ([`detect_hexagon`])
+//! 1. Threshold: Otsu's between-class-variance maximum over the ROI histogram (or a given
+//!    level).
+//! 2. Blobs: run-length connected components (4-connected) of the bright class, the dark
+//!    class, or both ([`Polarity::Auto`]); blobs larger than half the ROI are background.
+//! 3. Outline: the convex hull of each blob's pixel squares (from the first and last run of
+//!    every row), reduced to six corners by Visvalingam–Whyatt (repeatedly drop the vertex
+//!    that spans the smallest triangle with its neighbours).
+//! 4. Score in [0, 1]: solidity (blob area / hull area) × fit (largest distance of a hull
+//!    vertex from the six-corner polygon) × corner distinctness (the smallest distance of a
+//!    corner from the chord of its neighbours: a rectangle or pentagon has a spurious one).
+//!    The best blob wins; the report counts the blobs that pass.
+//! 5. Sub-pixel corners: every side is a straight edge. Its line is fitted to the grey
+//!    levels of the pixels near it, away from the corners, by Gauss-Newton on the exact
+//!    model of a blurred straight edge seen through square pixels:
+//!
+//!    ```text
+//!      I(p) = b + (f − b) · F(−t(p)),      t(p) = n·p − c   (signed distance, n outward)
+//!      F    = CDF of  U(−a/2, a/2) + U(−w/2, w/2) + N(0, σ²),   a = |n_x|, w = |n_y|
+//!           = [Q(x + h₁) − Q(x + h₂) − Q(x − h₂) + Q(x − h₁)] / (a w),
+//!             h₁ = (a + w)/2, h₂ = (a − w)/2,
+//!      Q(y) = E[max(y + σZ, 0)²] / 2 = ½ [(y² + σ²) Φ(y/σ) + y σ φ(y/σ)],
+//!    ```
+//!
+//!    i.e. the area of the pixel square on the inner side of the line (the projection of a
+//!    unit square on n is the sum of two uniforms), convolved with a Gaussian blur. Unknowns
+//!    per side: the line (angle, offset), σ² and the two levels b, f. Pixels are used only
+//!    where the model is exact: within the band around the line and inside both
+//!    neighbouring sides by more than the pixel half-diagonal plus 3.5 σ. The corners are
+//!    the intersections of neighbouring lines. This is the area-based fit that removes the
+//!    bias of gradient-weighted line fits at short sides and under blur (a plain weighted
+//!    line fit, [`Subpixel::GradientLines`], is kept for comparison and as the start).
+//!
+//! Corners come out in cyclic order, counter-clockwise as seen on the screen (x to the
+//! right, y down; the shoelace sum in pixel coordinates is negative), starting at the
+//! topmost corner. Pixel convention: the centre of pixel (c, r) is (c, r).
+//!
+//! # Correspondence ([`match_vertices`])
+//! The cyclic order is fixed by the outline; the start and direction are not. Every one of
+//! the N rotations × 2 directions is passed to a camera estimator (a parameter; the linear
+//! [`solve_lines`](crate::lines::solve_lines) by default via [`lines_estimator`]) and the
+//! labelling with the lowest reprojection RMS is kept. Labellings whose cost ties with the
+//! best (a symmetric target) are resolved by a pose prior when given, and reported.
+
+use nalgebra::{Matrix2, SMatrix, SVector, Vector2, Vector3};
+
+use crate::camera::Sensor;
+use crate::error::{check_finite, Error, Result};
+use crate::gray::GrayImage;
+use crate::lines::{solve_lines, LineOptions};
+use crate::pose::Pose;
+pub use crate::render::Polarity;
+
+/// A rectangular region of interest in pixels (columns `x..x + width`, rows `y..y + height`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Roi {
+    /// First column.
+    pub x: u32,
+    /// First row.
+    pub y: u32,
+    /// Number of columns.
+    pub width: u32,
+    /// Number of rows.
+    pub height: u32,
+}
+
+/// How the corners are refined below the pixel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Subpixel {
+    /// Area-based fit of a blurred straight-edge model to the grey levels of each side
+    /// (default; see the module documentation).
+    #[default]
+    EdgeModel,
+    /// Gradient-weighted total-least-squares line through the pixels near each side.
+    GradientLines,
+    /// No refinement: the corners of the reduced convex hull (about 0.5–1 px).
+    None,
+}
+
+/// Options of [`detect_hexagon`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DetectOptions {
+    /// Bright target, dark target, or both tried (default).
+    pub polarity: Polarity,
+    /// Search only this region (clipped to the image); `None` = the whole image.
+    pub roi: Option<Roi>,
+    /// A fixed threshold (pixels `> threshold` are bright); `None` = Otsu.
+    pub threshold: Option<u8>,
+    /// Blobs with fewer pixels are ignored.
+    pub min_area_px: f64,
+    /// Candidates scoring below this are not hexagons.
+    pub min_score: f64,
+    /// The sub-pixel method.
+    pub subpixel: Subpixel,
+    /// Extra clearance (px) kept from the neighbouring sides when sampling a side.
+    pub corner_margin_px: f64,
+    /// Gauss-Newton iterations per side and pass.
+    pub max_iterations: usize,
+}
+
+impl Default for DetectOptions {
+    fn default() -> Self {
+        Self {
+            polarity: Polarity::Auto,
+            roi: None,
+            threshold: None,
+            min_area_px: 64.0,
+            min_score: 0.5,
+            subpixel: Subpixel::EdgeModel,
+            corner_margin_px: 0.5,
+            max_iterations: 8,
+        }
+    }
+}
+
+/// The fit of one side (from corner i to corner i + 1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SideFit {
+    /// RMS of the grey-level residuals of the edge model (or, for gradient lines, the
+    /// weighted RMS distance of the pixels from the line in px).
+    pub residual_rms: f64,
+    /// Fitted blur σ in px (0 for the other methods).
+    pub blur_sigma: f64,
+    /// Fitted grey level inside the target.
+    pub inside_level: f64,
+    /// Fitted grey level outside the target.
+    pub outside_level: f64,
+    /// Number of pixels used.
+    pub samples: usize,
+    /// Length of the side in px.
+    pub length_px: f64,
+}
+
+/// What a detection found, so that a caller can reject a bad frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DetectionReport {
+    /// The chosen candidate's score in [0, 1].
+    pub score: f64,
+    /// Mean |inside − outside| grey level over the sides.
+    pub contrast: f64,
+    /// The threshold used.
+    pub threshold: u8,
+    /// The polarity of the chosen blob (Bright or Dark).
+    pub polarity: Polarity,
+    /// Blobs considered (area ≥ `min_area_px`, not background).
+    pub candidates: usize,
+    /// Blobs that scored as hexagons (more than one: the best was chosen).
+    pub hexagons: usize,
+    /// Pixel area of the chosen blob.
+    pub area_px: f64,
+    /// One entry per side, side i running from vertex i to vertex i + 1.
+    pub sides: Vec<SideFit>,
+    /// The corners before sub-pixel refinement, in the same order as the vertices.
+    pub coarse_vertices: Vec<Vector2<f64>>,
+}
+
+/// A detected hexagon.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Detection {
+    /// The six corners in pixels, counter-clockwise on the screen, from the topmost.
+    pub vertices: Vec<Vector2<f64>>,
+    /// Quality figures.
+    pub report: DetectionReport,
+}
+
+/// Finds the hexagon in an image and its six corners to sub-pixel accuracy.
+///
+/// # Errors
+/// [`Error::BadShape`] for a zero-size image or a wrong buffer length,
+/// [`Error::InvalidValue`] for bad options or an empty ROI, [`Error::NotFound`] when no
+/// blob scores as a hexagon (the message gives the best candidate's score),
+/// [`Error::Clipped`] when the best target-like blob touches the image (or ROI) border,
+/// [`Error::NotConverged`] when the sub-pixel fit of a side fails.
+pub fn detect_hexagon(image: &GrayImage, options: &DetectOptions) -> Result<Detection> {
+    image.check_shape()?;
+    validate_options(options)?;
+    let roi = clip_roi(image, options.roi)?;
+    let threshold = match options.threshold {
+        Some(t) => t,
+        None => otsu_threshold(image, &roi).ok_or_else(|| Error::NotFound {
+            what: "hexagon",
+            reason: "the image (ROI) has a single grey level: no contrast".into(),
+        })?,
+    };
+    let classes: &[bool] = match options.polarity {
+        Polarity::Auto => &[true, false],
+        Polarity::Bright => &[true],
+        Polarity::Dark => &[false],
+    };
+    let blobs = label_blobs(image, &roi, threshold, classes, options.min_area_px);
+
+    let roi_area = f64::from(roi.width) * f64::from(roi.height);
+    let mut candidates = 0usize;
+    let mut best: Option<(f64, Candidate)> = None;
+    let mut hexagons = 0usize;
+    let mut clipped: Option<(f64, Vec<Vector2<f64>>, Vec<usize>)> = None;
+    let mut best_rejected = 0.0f64;
+    for blob in &blobs {
+        if blob.area > 0.5 * roi_area {
+            continue;
+        }
+        candidates += 1;
+        let cand = evaluate_blob(blob);
+        if blob.touches_border {
+            if let Some(c) = clipped_outline(blob, &roi) {
+                if clipped.as_ref().is_none_or(|(a, _, _)| blob.area > *a) {
+                    clipped = Some((blob.area, c.0, c.1));
+                }
+            }
+            continue;
+        }
+        if cand.score >= options.min_score {
+            hexagons += 1;
+            let better = match &best {
+                None => true,
+                Some((s, b)) => {
+                    cand.score > s + 1e-3 || ((cand.score - s).abs() <= 1e-3 && blob.area > b.area)
+                }
+            };
+            if better {
+                best = Some((cand.score, cand));
+            }
+        } else {
+            best_rejected = best_rejected.max(cand.score);
+        }
+    }
+    let Some((_, cand)) = best else {
+        if let Some((_, corners, on_border)) = clipped {
+            let detail = corners
+                .iter()
+                .enumerate()
+                .map(|(i, p)| {
+                    format!(
+                        "{i}: ({:.1}, {:.1}){}",
+                        p.x,
+                        p.y,
+                        if on_border.contains(&i) {
+                            " on border"
+                        } else {
+                            ""
+                        }
+                    )
+                })
+                .collect::<Vec<_>>()
+                .join(", ");
+            return Err(Error::Clipped {
+                what: "hexagon",
+                vertices: on_border,
+                detail: format!("outline corners {detail}"),
+            });
+        }
+        return Err(Error::NotFound {
+            what: "hexagon",
+            reason: format!(
+                "no blob scored ≥ {:.2}: best candidate score {:.3} among {candidates} candidates (threshold {threshold})",
+                options.min_score, best_rejected
+            ),
+        });
+    };
+
+    let coarse = order_corners(cand.corners.clone());
+    let inside_bright = cand.bright;
+    let (vertices, sides) = match options.subpixel {
+        Subpixel::None => {
+            let sides = (0..6)
+                .map(|i| SideFit {
+                    residual_rms: 0.0,
+                    blur_sigma: 0.0,
+                    inside_level: 0.0,
+                    outside_level: 0.0,
+                    samples: 0,
+                    length_px: (coarse[(i + 1) % 6] - coarse[i]).norm(),
+                })
+                .collect();
+            (coarse.clone(), sides)
+        }
+        method => refine_corners(image, &roi, &coarse, inside_bright, method, options)?,
+    };
+    let contrast = sides
+        .iter()
+        .map(|s| (s.inside_level - s.outside_level).abs())
+        .sum::<f64>()
+        / 6.0;
+    Ok(Detection {
+        vertices,
+        report: DetectionReport {
+            score: cand.score,
+            contrast,
+            threshold,
+            polarity: if inside_bright {
+                Polarity::Bright
+            } else {
+                Polarity::Dark
+            },
+            candidates,
+            hexagons,
+            area_px: cand.area,
+            sides,
+            coarse_vertices: coarse,
+        },
+    })
+}
+
+fn validate_options(o: &DetectOptions) -> Result<()> {
+    for (argument, value) in [
+        ("min_area_px", o.min_area_px),
+        ("min_score", o.min_score),
+        ("corner_margin_px", o.corner_margin_px),
+    ] {
+        if !value.is_finite() || value < 0.0 {
+            return Err(Error::InvalidValue {
+                argument,
+                value,
+                reason: "must be finite and ≥ 0",
+            });
+        }
+    }
+    if o.max_iterations == 0 {
+        return Err(Error::InvalidValue {
+            argument: "max_iterations",
+            value: 0.0,
+            reason: "must be ≥ 1",
+        });
+    }
+    Ok(())
+}
+
+/// The ROI as half-open pixel ranges, clipped to the image.
+#[derive(Debug, Clone, Copy)]
+struct Rect {
+    x0: u32,
+    y0: u32,
+    width: u32,
+    height: u32,
+}
+
+fn clip_roi(image: &GrayImage, roi: Option<Roi>) -> Result<Rect> {
+    let Some(r) = roi else {
+        return Ok(Rect {
+            x0: 0,
+            y0: 0,
+            width: image.width,
+            height: image.height,
+        });
+    };
+    let x1 = r.x.saturating_add(r.width).min(image.width);
+    let y1 = r.y.saturating_add(r.height).min(image.height);
+    if r.x >= x1 || r.y >= y1 {
+        return Err(Error::InvalidValue {
+            argument: "roi",
+            value: f64::from(r.width.min(r.height)),
+            reason: "the region of interest is empty or outside the image",
+        });
+    }
+    Ok(Rect {
+        x0: r.x,
+        y0: r.y,
+        width: x1 - r.x,
+        height: y1 - r.y,
+    })
+}
+
+/// Otsu's threshold k: pixels `> k` are the bright class. `None` for a constant image.
+fn otsu_threshold(image: &GrayImage, roi: &Rect) -> Option<u8> {
+    let mut hist = [0u64; 256];
+    let w = image.width as usize;
+    for r in roi.y0..roi.y0 + roi.height {
+        let row = &image.data[r as usize * w + roi.x0 as usize..][..roi.width as usize];
+        for &v in row {
+            hist[v as usize] += 1;
+        }
+    }
+    let total: f64 = hist.iter().sum::<u64>() as f64;
+    let sum_all: f64 = hist
+        .iter()
+        .enumerate()
+        .map(|(i, &h)| i as f64 * h as f64)
+        .sum();
+    let (mut w0, mut sum0) = (0.0, 0.0);
+    let mut best: Option<(f64, usize)> = None;
+    for (k, &h) in hist.iter().enumerate().take(255) {
+        w0 += h as f64;
+        sum0 += k as f64 * h as f64;
+        let w1 = total - w0;
+        if w0 == 0.0 || w1 == 0.0 {
+            continue;
+        }
+        let d = sum0 / w0 - (sum_all - sum0) / w1;
+        let between = w0 * w1 * d * d;
+        if best.is_none_or(|(b, _)| between > b) {
+            best = Some((between, k));
+        }
+    }
+    // Plateaus of equal variance (empty bins between two modes): take their middle.
+    let (bv, k0) = best?;
+    let mut k1 = k0;
+    let (mut w0, mut sum0) = (0.0, 0.0);
+    for (k, &h) in hist.iter().enumerate().take(255) {
+        w0 += h as f64;
+        sum0 += k as f64 * h as f64;
+        if k > k0 {
+            let w1 = total - w0;
+            if w1 == 0.0 {
+                break;
+            }
+            let d = sum0 / w0 - (sum_all - sum0) / w1;
+            if w0 * w1 * d * d >= bv * (1.0 - 1e-12) {
+                k1 = k;
+            } else {
+                break;
+            }
+        }
+    }
+    Some(((k0 + k1) / 2) as u8)
+}
+
+/// A connected component: its class, area, border contact and per-row extents.
+#[derive(Debug, Clone)]
+struct Blob {
+    bright: bool,
+    area: f64,
+    touches_border: bool,
+    /// (row, first column, last column + 1) of the blob in every row it occupies.
+    rows: Vec<(u32, u32, u32)>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Run {
+    row: u32,
+    start: u32,
+    end: u32,
+    bright: bool,
+}
+
+fn find(parent: &mut [u32], mut i: u32) -> u32 {
+    while parent[i as usize] != i {
+        let p = parent[i as usize];
+        parent[i as usize] = parent[p as usize];
+        i = p;
+    }
+    i
+}
+
+fn label_blobs(
+    image: &GrayImage,
+    roi: &Rect,
+    threshold: u8,
+    classes: &[bool],
+    min_area: f64,
+) -> Vec<Blob> {
+    let w = image.width as usize;
+    let want_bright = classes.contains(&true);
+    let want_dark = classes.contains(&false);
+    let mut runs: Vec<Run> = Vec::new();
+    let mut row_start: Vec<usize> = Vec::with_capacity(roi.height as usize + 1);
+    for r in roi.y0..roi.y0 + roi.height {
+        row_start.push(runs.len());
+        let row = &image.data[r as usize * w + roi.x0 as usize..][..roi.width as usize];
+        let mut c = 0usize;
+        while c < row.len() {
+            let bright = row[c] > threshold;
+            let s = c;
+            while c < row.len() && (row[c] > threshold) == bright {
+                c += 1;
+            }
+            if (bright && want_bright) || (!bright && want_dark) {
+                runs.push(Run {
+                    row: r,
+                    start: roi.x0 + s as u32,
+                    end: roi.x0 + c as u32,
+                    bright,
+                });
+            }
+        }
+    }
+    row_start.push(runs.len());
+    let mut parent: Vec<u32> = (0..runs.len() as u32).collect();
+    for ri in 1..roi.height as usize {
+        let (prev, cur) = (
+            row_start[ri - 1]..row_start[ri],
+            row_start[ri]..row_start[ri + 1],
+        );
+        let mut j = prev.start;
+        for i in cur {
+            let run = runs[i];
+            while j < prev.end && runs[j].end <= run.start {
+                j += 1;
+            }
+            let mut k = j;
+            while k < prev.end && runs[k].start < run.end {
+                if runs[k].bright == run.bright {
+                    let (a, b) = (find(&mut parent, i as u32), find(&mut parent, k as u32));
+                    if a != b {
+                        parent[a.max(b) as usize] = a.min(b);
+                    }
+                }
+                k += 1;
+            }
+        }
+    }
+    // Compact labels and gather per-blob rows (runs are in row-major order).
+    let mut label = vec![u32::MAX; runs.len()];
+    let mut blobs: Vec<Blob> = Vec::new();
+    let x_last = roi.x0 + roi.width;
+    let y_last = roi.y0 + roi.height - 1;
+    for (i, &run) in runs.iter().enumerate() {
+        let root = find(&mut parent, i as u32) as usize;
+        if label[root] == u32::MAX {
+            label[root] = blobs.len() as u32;
+            blobs.push(Blob {
+                bright: run.bright,
+                area: 0.0,
+                touches_border: false,
+                rows: Vec::new(),
+            });
+        }
+        let b = &mut blobs[label[root] as usize];
+        b.area += f64::from(run.end - run.start);
+        if run.start == roi.x0 || run.end == x_last || run.row == roi.y0 || run.row == y_last {
+            b.touches_border = true;
+        }
+        match b.rows.last_mut() {
+            Some(last) if last.0 == run.row => {
+                last.1 = last.1.min(run.start);
+                last.2 = last.2.max(run.end);
+            }
+            _ => b.rows.push((run.row, run.start, run.end)),
+        }
+    }
+    blobs.retain(|b| b.area >= min_area);
+    blobs
+}
+
+/// A scored blob.
+#[derive(Debug, Clone)]
+struct Candidate {
+    bright: bool,
+    area: f64,
+    score: f64,
+    corners: Vec<Vector2<f64>>,
+}
+
+#[inline]
+fn cross(o: &Vector2<f64>, a: &Vector2<f64>, b: &Vector2<f64>) -> f64 {
+    (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x)
+}
+
+/// Convex hull of the blob's pixel squares (Andrew's monotone chain).
+fn blob_hull(blob: &Blob) -> Vec<Vector2<f64>> {
+    let mut pts: Vec<Vector2<f64>> = Vec::with_capacity(4 * blob.rows.len());
+    for &(r, s, e) in &blob.rows {
+        let (r, s, e) = (f64::from(r), f64::from(s), f64::from(e));
+        pts.push(Vector2::new(s - 0.5, r - 0.5));
+        pts.push(Vector2::new(s - 0.5, r + 0.5));
+        pts.push(Vector2::new(e - 0.5, r - 0.5));
+        pts.push(Vector2::new(e - 0.5, r + 0.5));
+    }
+    pts.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    pts.dedup();
+    if pts.len() < 3 {
+        return pts;
+    }
+    let mut hull: Vec<Vector2<f64>> = Vec::with_capacity(64);
+    for p in pts.iter().chain(pts.iter().rev().skip(1)) {
+        while hull.len() >= 2 && cross(&hull[hull.len() - 2], &hull[hull.len() - 1], p) <= 0.0 {
+            hull.pop();
+        }
+        hull.push(*p);
+    }
+    hull.pop();
+    hull
+}
+
+fn polygon_area(p: &[Vector2<f64>]) -> f64 {
+    crate::render::signed_area(p).abs()
+}
+
+/// Distance of `v` from the chord of its neighbours `a`, `b`.
+fn corner_height(a: &Vector2<f64>, v: &Vector2<f64>, b: &Vector2<f64>) -> f64 {
+    let base = (b - a).norm();
+    if base <= 0.0 {
+        return (v - a).norm();
+    }
+    cross(a, b, v).abs() / base
+}
+
+/// `k` vertices of a convex polygon spanning a large inscribed polygon: Visvalingam–Whyatt
+/// (drop the vertex of smallest triangle area until `k` remain), then coordinate ascent on
+/// the area (move each chosen vertex to the polygon vertex between its chosen neighbours
+/// that lies farthest from their chord), which puts the corners on the extreme points even
+/// where the greedy pass dropped a corner among a cluster of close vertices.
+fn reduce_polygon(poly: &[Vector2<f64>], k: usize) -> Vec<Vector2<f64>> {
+    let n = poly.len();
+    if n <= k {
+        return poly.to_vec();
+    }
+    let mut idx: Vec<usize> = (0..n).collect();
+    while idx.len() > k {
+        let m = idx.len();
+        let mut min = (f64::INFINITY, 0usize);
+        for i in 0..m {
+            let a = cross(
+                &poly[idx[(i + m - 1) % m]],
+                &poly[idx[i]],
+                &poly[idx[(i + 1) % m]],
+            )
+            .abs();
+            if a < min.0 {
+                min = (a, i);
+            }
+        }
+        idx.remove(min.1);
+    }
+    for _round in 0..10 {
+        let mut moved = false;
+        for j in 0..k {
+            let (a, b) = (idx[(j + k - 1) % k], idx[(j + 1) % k]);
+            let (pa, pb) = (poly[a], poly[b]);
+            let mut best = (cross(&pa, &pb, &poly[idx[j]]).abs(), idx[j]);
+            let mut i = (a + 1) % n;
+            while i != b {
+                let h = cross(&pa, &pb, &poly[i]).abs();
+                if h > best.0 + 1e-9 {
+                    best = (h, i);
+                }
+                i = (i + 1) % n;
+            }
+            if best.1 != idx[j] {
+                idx[j] = best.1;
+                moved = true;
+            }
+        }
+        if !moved {
+            break;
+        }
+    }
+    idx.iter().map(|&i| poly[i]).collect()
+}
+
+fn segment_distance(p: &Vector2<f64>, a: &Vector2<f64>, b: &Vector2<f64>) -> f64 {
+    let ab = b - a;
+    let l2 = ab.norm_squared();
+    let t = if l2 > 0.0 {
+        ((p - a).dot(&ab) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p - (a + ab * t)).norm()
+}
+
+fn evaluate_blob(blob: &Blob) -> Candidate {
+    let hull = blob_hull(blob);
+    let mut cand = Candidate {
+        bright: blob.bright,
+        area: blob.area,
+        score: 0.0,
+        corners: Vec::new(),
+    };
+    if hull.len() < 6 {
+        return cand;
+    }
+    let hull_area = polygon_area(&hull);
+    let six = reduce_polygon(&hull, 6);
+    let size = hull_area.sqrt();
+    let d6 = hull
+        .iter()
+        .map(|v| {
+            (0..6)
+                .map(|i| segment_distance(v, &six[i], &six[(i + 1) % 6]))
+                .fold(f64::INFINITY, f64::min)
+        })
+        .fold(0.0, f64::max);
+    let h_min = (0..6)
+        .map(|i| corner_height(&six[(i + 5) % 6], &six[i], &six[(i + 1) % 6]))
+        .fold(f64::INFINITY, f64::min);
+    let solidity = blob.area / hull_area.max(1e-12);
+    let tol = 1.5 + 0.01 * size;
+    let fit = 1.0 / (1.0 + (d6 / tol).powi(4));
+    let corner = 1.0 - (-(h_min / 1.5).powi(2)).exp();
+    let solid = ((solidity - 0.8) / 0.15).clamp(0.0, 1.0);
+    cand.score = fit * corner * solid;
+    cand.corners = six;
+    cand
+}
+
+/// For a blob touching the border: its outline corners (vertices whose removal would cut
+/// more than 1.5 px) and which of them lie on the ROI border, when it looks like a
+/// clipped convex target (solid, 5–9 corners, at least one on the border).
+fn clipped_outline(blob: &Blob, roi: &Rect) -> Option<(Vec<Vector2<f64>>, Vec<usize>)> {
+    let hull = blob_hull(blob);
+    if hull.len() < 5 {
+        return None;
+    }
+    if blob.area / polygon_area(&hull).max(1e-12) < 0.85 {
+        return None;
+    }
+    let mut p = hull;
+    while p.len() > 3 {
+        let n = p.len();
+        let (h, i) = (0..n)
+            .map(|i| {
+                (
+                    corner_height(&p[(i + n - 1) % n], &p[i], &p[(i + 1) % n]),
+                    i,
+                )
+            })
+            .fold((f64::INFINITY, 0), |m, x| if x.0 < m.0 { x } else { m });
+        if h > 1.5 {
+            break;
+        }
+        p.remove(i);
+    }
+    let (x0, y0) = (f64::from(roi.x0) - 0.5, f64::from(roi.y0) - 0.5);
+    let (x1, y1) = (x0 + f64::from(roi.width), y0 + f64::from(roi.height));
+    let on: Vec<usize> = p
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| {
+            (v.x - x0).abs() < 1.01
+                || (v.x - x1).abs() < 1.01
+                || (v.y - y0).abs() < 1.01
+                || (v.y - y1).abs() < 1.01
+        })
+        .map(|(i, _)| i)
+        .collect();
+    if (5..=9).contains(&p.len()) && !on.is_empty() {
+        Some((p, on))
+    } else {
+        None
+    }
+}
+
+/// Counter-clockwise on the screen (negative shoelace sum), starting at the topmost corner.
+fn order_corners(mut c: Vec<Vector2<f64>>) -> Vec<Vector2<f64>> {
+    if crate::render::signed_area(&c) > 0.0 {
+        c.reverse();
+    }
+    let start = (0..c.len())
+        .min_by(|&a, &b| c[a].y.total_cmp(&c[b].y).then(c[a].x.total_cmp(&c[b].x)))
+        .unwrap_or(0);
+    c.rotate_left(start);
+    c
+}
+
+/// A line `n · p = c` with unit normal `n` pointing out of the target.
+#[derive(Debug, Clone, Copy)]
+struct Line {
+    n: Vector2<f64>,
+    c: f64,
+}
+
+impl Line {
+    fn through(a: &Vector2<f64>, b: &Vector2<f64>, inside: &Vector2<f64>) -> Self {
+        let d = (b - a).try_normalize(1e-12).unwrap_or(Vector2::x());
+        let mut n = Vector2::new(d.y, -d.x);
+        if n.dot(&(inside - a)) > 0.0 {
+            n = -n;
+        }
+        Line { n, c: n.dot(a) }
+    }
+    #[inline]
+    fn dist(&self, p: &Vector2<f64>) -> f64 {
+        self.n.dot(p) - self.c
+    }
+    fn intersect(&self, o: &Line) -> Option<Vector2<f64>> {
+        let m = Matrix2::new(self.n.x, self.n.y, o.n.x, o.n.y);
+        let det = m.determinant();
+        if det.abs() < 1e-9 {
+            return None;
+        }
+        m.try_inverse().map(|inv| inv * Vector2::new(self.c, o.c))
+    }
+}
+
+/// Where the pixels of one side are taken from.
+#[derive(Debug, Clone, Copy)]
+struct Sampler<'a> {
+    image: &'a GrayImage,
+    roi: &'a Rect,
+}
+
+/// Which pixels of a side to take: the band `|t| ≤ band` around the line, inside both
+/// neighbouring sides by at least `clear` px, every `stride`-th column (or row) so that at
+/// most `max_lines` are used.
+#[derive(Debug, Clone, Copy)]
+struct Band {
+    band: f64,
+    clear: f64,
+    max_lines: usize,
+}
+
+impl Sampler<'_> {
+    /// The pixels (centre, grey level) of side `i` (from corner i to corner i + 1) within
+    /// the ROI, one pixel in from its edge so that gradients exist.
+    fn side(
+        &self,
+        lines: &[Line; 6],
+        corners: &[Vector2<f64>],
+        i: usize,
+        b: Band,
+        out: &mut Vec<(Vector2<f64>, f64)>,
+    ) {
+        out.clear();
+        let (image, roi) = (self.image, self.roi);
+        let line = lines[i];
+        let (prev, next) = (lines[(i + 5) % 6], lines[(i + 1) % 6]);
+        let (pa, pb) = (corners[i], corners[(i + 1) % 6]);
+        let w = image.width as usize;
+        let keep = |p: &Vector2<f64>| {
+            line.dist(p).abs() <= b.band && prev.dist(p) <= -b.clear && next.dist(p) <= -b.clear
+        };
+        let horizontal = line.n.y.abs() >= line.n.x.abs();
+        let lo = pa.inf(&pb).add_scalar(-b.band - 1.0);
+        let hi = pa.sup(&pb).add_scalar(b.band + 1.0);
+        let (x_lo, x_hi) = (i64::from(roi.x0) + 1, i64::from(roi.x0 + roi.width) - 2);
+        let (y_lo, y_hi) = (i64::from(roi.y0) + 1, i64::from(roi.y0 + roi.height) - 2);
+        // Outer loop along the side (columns for a more horizontal side, else rows).
+        let (o_lo, o_hi, n_main, n_other) = if horizontal {
+            (
+                (lo.x.floor() as i64).max(x_lo),
+                (hi.x.ceil() as i64).min(x_hi),
+                line.n.y,
+                line.n.x,
+            )
+        } else {
+            (
+                (lo.y.floor() as i64).max(y_lo),
+                (hi.y.ceil() as i64).min(y_hi),
+                line.n.x,
+                line.n.y,
+            )
+        };
+        if o_hi < o_lo {
+            return;
+        }
+        let count = (o_hi - o_lo + 1) as usize;
+        let stride = count.div_ceil(b.max_lines.max(1)).max(1);
+        let half = b.band / n_main.abs();
+        let (i_lo, i_hi) = if horizontal {
+            (y_lo, y_hi)
+        } else {
+            (x_lo, x_hi)
+        };
+        for o in (o_lo..=o_hi).step_by(stride) {
+            let of = o as f64;
+            let mid = (line.c - n_other * of) / n_main;
+            let a0 = ((mid - half).floor() as i64).max(i_lo);
+            let a1 = ((mid + half).ceil() as i64).min(i_hi);
+            for inner in a0..=a1 {
+                let (cc, rr) = if horizontal { (o, inner) } else { (inner, o) };
+                let p = Vector2::new(cc as f64, rr as f64);
+                if keep(&p) {
+                    out.push((p, f64::from(image.data[rr as usize * w + cc as usize])));
+                }
+            }
+        }
+    }
+}
+
+fn corners_of(lines: &[Line; 6]) -> Option<Vec<Vector2<f64>>> {
+    (0..6)
+        .map(|i| lines[(i + 5) % 6].intersect(&lines[i]))
+        .collect()
+}
+
+fn refine_corners(
+    image: &GrayImage,
+    roi: &Rect,
+    coarse: &[Vector2<f64>],
+    inside_bright: bool,
+    method: Subpixel,
+    options: &DetectOptions,
+) -> Result<(Vec<Vector2<f64>>, Vec<SideFit>)> {
+    let centre = coarse.iter().sum::<Vector2<f64>>() / 6.0;
+    let mut lines: [Line; 6] =
+        std::array::from_fn(|i| Line::through(&coarse[i], &coarse[(i + 1) % 6], &centre));
+    let mut corners = coarse.to_vec();
+    let mut buf = Vec::new();
+    let sampler = Sampler { image, roi };
+    let sign = if inside_bright { 1.0 } else { -1.0 };
+    let mut fits = [SideFit {
+        residual_rms: 0.0,
+        blur_sigma: 0.0,
+        inside_level: 0.0,
+        outside_level: 0.0,
+        samples: 0,
+        length_px: 0.0,
+    }; 6];
+    // Two passes of gradient lines on a subsample bring the lines within ~0.1 px.
+    for pass in 0..2 {
+        let width = if pass == 0 { 3.0 } else { 2.5 };
+        let band = Band {
+            band: width,
+            clear: width + options.corner_margin_px,
+            max_lines: 48,
+        };
+        for i in 0..6 {
+            sampler.side(&lines, &corners, i, band, &mut buf);
+            let Some((l, fit)) = gradient_line(image, &buf, &lines[i], sign) else {
+                return Err(side_error(i, &corners, buf.len(), roi));
+            };
+            lines[i] = l;
+            fits[i] = fit;
+        }
+        corners = corners_of(&lines).ok_or_else(|| not_converged("parallel neighbouring sides"))?;
+    }
+    if method == Subpixel::EdgeModel {
+        let mut sigma = [0.7f64; 6];
+        let mut levels: [Option<(f64, f64)>; 6] = [None; 6];
+        // Pass 0 on a subsample of the side, pass 1 on every pixel from there.
+        for max_lines in [40, usize::MAX] {
+            let mut new_lines = lines;
+            for i in 0..6 {
+                let sg = sigma[i].clamp(0.0, 3.0);
+                let band = Band {
+                    band: 1.5 + 3.0 * sg,
+                    clear: std::f64::consts::FRAC_1_SQRT_2 + 3.5 * sg + options.corner_margin_px,
+                    max_lines,
+                };
+                sampler.side(&lines, &corners, i, band, &mut buf);
+                if buf.len() < 12 {
+                    return Err(side_error(i, &corners, buf.len(), roi));
+                }
+                let fit =
+                    fit_edge_model(&buf, &lines[i], sg, levels[i], sign, options.max_iterations)
+                        .ok_or_else(|| not_converged("the edge-model fit of a side"))?;
+                new_lines[i] = fit.line;
+                sigma[i] = fit.sigma;
+                levels[i] = Some((fit.inside, fit.outside));
+                fits[i] = SideFit {
+                    residual_rms: fit.rms,
+                    blur_sigma: fit.sigma,
+                    inside_level: fit.inside,
+                    outside_level: fit.outside,
+                    samples: buf.len(),
+                    length_px: 0.0,
+                };
+            }
+            lines = new_lines;
+            corners =
+                corners_of(&lines).ok_or_else(|| not_converged("parallel neighbouring sides"))?;
+        }
+    }
+    // A refined corner far from the coarse one means the fit ran away.
+    let size = polygon_area(coarse).sqrt();
+    for (i, (c, k)) in corners.iter().zip(coarse).enumerate() {
+        if !(c.x.is_finite() && c.y.is_finite()) || (c - k).norm() > 3.0 + 0.05 * size {
+            return Err(Error::NotConverged {
+                what: "sub-pixel corner refinement",
+                reason: format!(
+                    "corner {i} moved from ({:.2}, {:.2}) to ({:.2}, {:.2})",
+                    k.x, k.y, c.x, c.y
+                ),
+            });
+        }
+    }
+    for (i, f) in fits.iter_mut().enumerate() {
+        f.length_px = (corners[(i + 1) % 6] - corners[i]).norm();
+    }
+    Ok((corners, fits.to_vec()))
+}
+
+fn not_converged(reason: &str) -> Error {
+    Error::NotConverged {
+        what: "sub-pixel corner refinement",
+        reason: reason.to_string(),
+    }
+}
+
+/// Too few pixels to fit a side: near the border it is a clipped target.
+fn side_error(i: usize, corners: &[Vector2<f64>], got: usize, roi: &Rect) -> Error {
+    let (a, b) = (corners[i], corners[(i + 1) % 6]);
+    let near = |p: &Vector2<f64>| {
+        p.x < f64::from(roi.x0) + 3.0
+            || p.y < f64::from(roi.y0) + 3.0
+            || p.x > f64::from(roi.x0 + roi.width) - 4.0
+            || p.y > f64::from(roi.y0 + roi.height) - 4.0
+    };
+    let on: Vec<usize> = [i, (i + 1) % 6]
+        .into_iter()
+        .filter(|&k| near(&corners[k]))
+        .collect();
+    if on.is_empty() {
+        Error::NotConverged {
+            what: "sub-pixel corner refinement",
+            reason: format!(
+                "side {i} from ({:.1}, {:.1}) to ({:.1}, {:.1}) has only {got} usable pixels (too short)",
+                a.x, a.y, b.x, b.y
+            ),
+        }
+    } else {
+        Error::Clipped {
+            what: "hexagon",
+            detail: format!(
+                "side {i} from ({:.1}, {:.1}) to ({:.1}, {:.1}) runs along the border ({got} usable pixels)",
+                a.x, a.y, b.x, b.y
+            ),
+            vertices: on,
+        }
+    }
+}
+
+/// Gradient-weighted total-least-squares line through the band's pixel centres; the
+/// weight is the squared gradient along the normal when it has the target's sign.
+fn gradient_line(
+    image: &GrayImage,
+    pixels: &[(Vector2<f64>, f64)],
+    line: &Line,
+    sign: f64,
+) -> Option<(Line, SideFit)> {
+    let w = image.width as usize;
+    let at = |c: usize, r: usize| f64::from(image.data[r * w + c]);
+    let mut sw = 0.0;
+    let mut mean = Vector2::zeros();
+    let mut weights = Vec::with_capacity(pixels.len());
+    for (p, _) in pixels {
+        let (c, r) = (p.x as usize, p.y as usize);
+        let g = Vector2::new(at(c + 1, r) - at(c - 1, r), at(c, r + 1) - at(c, r - 1)) * 0.5;
+        // Inside brighter: the grey level falls outward, so g · n < 0.
+        let gn = -sign * g.dot(&line.n);
+        let wt = if gn > 0.0 { gn * gn } else { 0.0 };
+        weights.push(wt);
+        sw += wt;
+        mean += p * wt;
+    }
+    if sw <= 0.0 || pixels.len() < 6 {
+        return None;
+    }
+    mean /= sw;
+    let mut cov = Matrix2::zeros();
+    for ((p, _), wt) in pixels.iter().zip(&weights) {
+        let d = p - mean;
+        cov += d * d.transpose() * *wt;
+    }
+    let eig = cov.symmetric_eigen();
+    let k = if eig.eigenvalues[0] < eig.eigenvalues[1] {
+        0
+    } else {
+        1
+    };
+    let mut n = eig.eigenvectors.column(k).into_owned();
+    if n.dot(&line.n) < 0.0 {
+        n = -n;
+    }
+    let rms = (eig.eigenvalues[k].max(0.0) / sw).sqrt();
+    Some((
+        Line { n, c: n.dot(&mean) },
+        SideFit {
+            residual_rms: rms,
+            blur_sigma: 0.0,
+            inside_level: 0.0,
+            outside_level: 0.0,
+            samples: pixels.len(),
+            length_px: 0.0,
+        },
+    ))
+}
+
+/// (Φ(z), φ(z)) of the standard normal for z = y/σ, from one exponential: Abramowitz &
+/// Stegun 7.1.26 (|error of Φ| < 1e-7) writes erfc(x) = poly(t)·exp(−x²), and
+/// exp(−x²) with x = |z|/√2 is √(2π)·φ(z). Tails beyond 7σ are cut.
+#[inline]
+fn smooth_step(y: f64, inv_sigma: f64) -> (f64, f64) {
+    let z = y * inv_sigma;
+    if z < -7.0 {
+        return (0.0, 0.0);
+    }
+    if z > 7.0 {
+        return (1.0, 0.0);
+    }
+    let e = (-0.5 * z * z).exp();
+    let t = 1.0 / (1.0 + 0.327_591_1 * std::f64::consts::FRAC_1_SQRT_2 * z.abs());
+    let poly = t
+        * (0.254_829_592
+            + t * (-0.284_496_736
+                + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
+    let tail = 0.5 * poly * e; // Φ(−|z|)
+    let phi = e * 0.398_942_280_401_432_7;
+    if z >= 0.0 {
+        (1.0 - tail, phi)
+    } else {
+        (tail, phi)
+    }
+}
+
+/// The edge profile F(x) = P(U_a + U_w + σZ ≤ x) and its derivatives dF/dx and dF/d(σ²)
+/// (see the module documentation), for box widths `a ≥ w ≥ 0`.
+#[inline]
+fn edge_profile(x: f64, a: f64, w: f64, sigma: f64) -> (f64, f64, f64) {
+    let h1 = 0.5 * (a + w);
+    let h2 = 0.5 * (a - w);
+    if sigma < 1e-6 {
+        let q = |y: f64| if y > 0.0 { 0.5 * y * y } else { 0.0 };
+        let p = |y: f64| y.max(0.0);
+        let s = |y: f64| {
+            if y > 0.0 {
+                1.0
+            } else if y < 0.0 {
+                0.0
+            } else {
+                0.5
+            }
+        };
+        if w < 1e-3 {
+            let f = (p(x + h1) - p(x - h1)) / a;
+            let d = (s(x + h1) - s(x - h1)) / a;
+            return (f, d, 0.0);
+        }
+        let norm = 1.0 / (a * w);
+        let f = (q(x + h1) - q(x + h2) - q(x - h2) + q(x - h1)) * norm;
+        let d = (p(x + h1) - p(x + h2) - p(x - h2) + p(x - h1)) * norm;
+        let v = 0.5 * (s(x + h1) - s(x + h2) - s(x - h2) + s(x - h1)) * norm;
+        return (f, d, v);
+    }
+    let inv = 1.0 / sigma;
+    // For each offset: (S, P, Q) of y = x + offset.
+    let spq = |y: f64| {
+        let (s, phi) = smooth_step(y, inv);
+        let p = y * s + sigma * phi;
+        let q = 0.5 * ((y * y + sigma * sigma) * s + y * sigma * phi);
+        (s, p, q, phi * inv)
+    };
+    if w < 1e-3 {
+        let (s1, p1, _, g1) = spq(x + h1);
+        let (s2, p2, _, g2) = spq(x - h1);
+        return ((p1 - p2) / a, (s1 - s2) / a, 0.5 * (g1 - g2) / a);
+    }
+    let norm = 1.0 / (a * w);
+    let (s1, p1, q1, _) = spq(x + h1);
+    let (s2, p2, q2, _) = spq(x + h2);
+    let (s3, p3, q3, _) = spq(x - h2);
+    let (s4, p4, q4, _) = spq(x - h1);
+    (
+        (q1 - q2 - q3 + q4) * norm,
+        (p1 - p2 - p3 + p4) * norm,
+        0.5 * (s1 - s2 - s3 + s4) * norm,
+    )
+}
+
+#[derive(Debug, Clone, Copy)]
+struct EdgeFit {
+    line: Line,
+    sigma: f64,
+    inside: f64,
+    outside: f64,
+    rms: f64,
+}
+
+/// Gauss-Newton on (rotation α about the band's centre, offset δ, σ², inside level,
+/// outside level) of the blurred-edge model. Each iteration is one pass over the pixels
+/// (cost, gradient and normal matrix together); a step that raises the cost is halved.
+fn fit_edge_model(
+    pixels: &[(Vector2<f64>, f64)],
+    start: &Line,
+    sigma0: f64,
+    levels0: Option<(f64, f64)>,
+    sign: f64,
+    max_iterations: usize,
+) -> Option<EdgeFit> {
+    let n_px = pixels.len() as f64;
+    let mid = pixels.iter().map(|(p, _)| p).sum::<Vector2<f64>>() / n_px;
+    let n0 = start.n;
+    let m0 = mid - n0 * start.dist(&mid);
+    let levels = levels0.unwrap_or_else(|| {
+        // Levels from the pixels well inside / outside the line.
+        let (mut si, mut ni, mut so, mut no) = (0.0, 0.0, 0.0, 0.0);
+        for (p, g) in pixels {
+            let t = n0.dot(&(p - m0));
+            if t < -1.5 {
+                si += g;
+                ni += 1.0;
+            } else if t > 1.5 {
+                so += g;
+                no += 1.0;
+            }
+        }
+        let default_in = if sign > 0.0 { 255.0 } else { 0.0 };
+        (
+            if ni > 0.0 { si / ni } else { default_in },
+            if no > 0.0 {
+                so / no
+            } else {
+                255.0 - default_in
+            },
+        )
+    });
+    let mut cur = EdgeParams {
+        n: n0,
+        m: m0,
+        v: sigma0 * sigma0,
+        fin: levels.0,
+        fout: levels.1,
+    };
+    // The last evaluated point that lowered the cost, and the step taken from it.
+    let mut base: Option<(EdgeParams, f64, SVector<f64, 5>)> = None;
+    let mut best = (cur, f64::INFINITY);
+    let mut halvings = 0;
+    let mut steps = 0;
+    for _ in 0..max_iterations + 7 {
+        let (cost, jtj, jtr) = normal_equations(pixels, &cur);
+        if !cost.is_finite() {
+            return None;
+        }
+        if let Some((b, bcost, step)) = base {
+            if cost > bcost {
+                halvings += 1;
+                if halvings > 6 {
+                    break;
+                }
+                let half = step * 0.5;
+                cur = b.apply(&half);
+                base = Some((b, bcost, half));
+                continue;
+            }
+        }
+        if cost < best.1 {
+            best = (cur, cost);
+        }
+        halvings = 0;
+        if steps == max_iterations {
+            break;
+        }
+        let mut a = jtj;
+        for k in 0..5 {
+            a[(k, k)] = a[(k, k)] * (1.0 + 1e-9) + 1e-12;
+        }
+        let step = a.cholesky()?.solve(&jtr);
+        // Converged: the line moves by less than 1e-4 px along a 100 px side.
+        if step[1].abs() < 1e-4 && (step[0] * 50.0).abs() < 1e-4 {
+            break;
+        }
+        base = Some((cur, cost, step));
+        cur = cur.apply(&step);
+        steps += 1;
+    }
+    let (p, cost) = best;
+    Some(EdgeFit {
+        line: Line {
+            n: p.n,
+            c: p.n.dot(&p.m),
+        },
+        sigma: p.v.max(0.0).sqrt(),
+        inside: p.fin,
+        outside: p.fout,
+        rms: (cost / n_px.max(1.0)).sqrt(),
+    })
+}
+
+/// Parameters of one side's edge model: outward normal, a point on the line, σ², levels.
+#[derive(Debug, Clone, Copy)]
+struct EdgeParams {
+    n: Vector2<f64>,
+    m: Vector2<f64>,
+    v: f64,
+    fin: f64,
+    fout: f64,
+}
+
+impl EdgeParams {
+    fn apply(&self, step: &SVector<f64, 5>) -> Self {
+        let u = Vector2::new(-self.n.y, self.n.x);
+        let (sa, ca) = step[0].sin_cos();
+        let n = self.n * ca + u * sa;
+        Self {
+            n,
+            m: self.m + n * step[1],
+            v: (self.v + step[2]).clamp(0.0, 9.0),
+            fin: self.fin + step[3],
+            fout: self.fout + step[4],
+        }
+    }
+}
+
+/// Sum of squared residuals, JᵀJ and Jᵀr of the edge model at `p`.
+fn normal_equations(
+    pixels: &[(Vector2<f64>, f64)],
+    p: &EdgeParams,
+) -> (f64, SMatrix<f64, 5, 5>, SVector<f64, 5>) {
+    let (a, w) = box_widths(&p.n);
+    let s = p.v.max(0.0).sqrt();
+    let u = Vector2::new(-p.n.y, p.n.x);
+    let e = p.fin - p.fout;
+    let mut jtj = SMatrix::<f64, 5, 5>::zeros();
+    let mut jtr = SVector::<f64, 5>::zeros();
+    let mut cost = 0.0;
+    for (q, g) in pixels {
+        let d = q - p.m;
+        let t = p.n.dot(&d);
+        let (cov, dens, dv) = edge_profile(-t, a, w, s);
+        let r = g - (p.fout + e * cov);
+        cost += r * r;
+        // ∂I/∂t = −e·F'(−t); ∂t/∂α = along-side coordinate, ∂t/∂δ = −1.
+        let j = SVector::<f64, 5>::new(-e * dens * u.dot(&d), e * dens, e * dv, cov, 1.0 - cov);
+        jtj += j * j.transpose();
+        jtr += j * r;
+    }
+    (cost, jtj, jtr)
+}
+
+#[inline]
+fn box_widths(n: &Vector2<f64>) -> (f64, f64) {
+    let (x, y) = (n.x.abs(), n.y.abs());
+    if x >= y {
+        (x, y)
+    } else {
+        (y, x)
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Correspondence
+// ---------------------------------------------------------------------------------------
+
+/// Options of [`match_vertices`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MatchOptions {
+    /// An expected camera pose (`ref_from_camera`, e.g. from the commanded base pose or the
+    /// previous estimate) that decides between labellings of equal cost.
+    pub prior_ref_from_camera: Option<Pose>,
+    /// Labellings with `rms ≤ tie_ratio · best + tie_px` tie with the best.
+    pub tie_ratio: f64,
+    /// See `tie_ratio` (px).
+    pub tie_px: f64,
+}
+
+impl Default for MatchOptions {
+    fn default() -> Self {
+        Self {
+            prior_ref_from_camera: None,
+            tie_ratio: 3.0,
+            tie_px: 0.5,
+        }
+    }
+}
+
+/// One cyclic labelling that was tried: model point k ↔ detected vertex
+/// `(shift + k) mod N`, or `(shift − k) mod N` when `reversed`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Labelling {
+    /// Detected index of model point 0.
+    pub shift: usize,
+    /// Whether the detected order runs the other way round.
+    pub reversed: bool,
+    /// Reprojection RMS of the estimate for this labelling (∞ when the estimator failed).
+    pub rms_px: f64,
+}
+
+/// The chosen correspondence between model points and detected vertices.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VertexMatch {
+    /// `order[k]` = index of the detected vertex matched to model point k.
+    pub order: Vec<usize>,
+    /// The detected pixels in model order (`pixels[k]` belongs to model point k).
+    pub pixels: Vec<Vector2<f64>>,
+    /// The chosen labelling.
+    pub labelling: Labelling,
+    /// The camera pose that the estimator found for it.
+    pub ref_from_camera: Pose,
+    /// Its reprojection RMS (px).
+    pub rms_px: f64,
+    /// The lowest RMS among the other labellings (∞ if none succeeded).
+    pub second_rms_px: f64,
+    /// best RMS / second RMS: near 0 is a clear choice, near 1 an ambiguous one.
+    pub ambiguity: f64,
+    /// How many labellings tie with the best (1 = unique; 6 for a regular hexagon).
+    pub tied: usize,
+    /// Whether the pose prior chose among tied labellings.
+    pub chosen_by_prior: bool,
+    /// Every labelling tried, in the order tried.
+    pub labellings: Vec<Labelling>,
+}
+
+impl VertexMatch {
+    /// More than one labelling fits the data equally well.
+    pub fn is_ambiguous(&self) -> bool {
+        self.tied > 1
+    }
+}
+
+/// The linear line-plane estimator ([`solve_lines`] with default options) as a
+/// [`match_vertices`] estimator.
+pub fn lines_estimator(
+    sensor: Sensor,
+) -> impl Fn(&[Vector3<f64>], &[Vector2<f64>]) -> Result<LabelFit> {
+    move |points, pixels| {
+        let est = solve_lines(points, pixels, &sensor, &LineOptions::default())?;
+        Ok(LabelFit {
+            rms_px: est.rms_px,
+            ref_from_camera: est.ref_from_camera,
+        })
+    }
+}
+
+/// What a [`match_vertices`] estimator returns for one labelling.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LabelFit {
+    /// Reprojection RMS in px.
+    pub rms_px: f64,
+    /// The estimated camera pose `ref_from_camera`.
+    pub ref_from_camera: Pose,
+}
+
+/// Matches detected vertices (in cyclic order, e.g. from [`detect_hexagon`]) to the model
+/// points (in their cyclic order) by trying the N rotations × 2 directions and keeping
+/// the labelling whose camera estimate has the lowest reprojection RMS. `estimator` maps
+/// (model points, pixels in model order) to (RMS in px, `ref_from_camera`).
+///
+/// When several labellings tie (a symmetric target) the prior pose, if given, chooses:
+/// the smallest rotation angle to the prior plus the translation distance relative to the
+/// prior's distance from the target. Without a prior the lowest cost is kept and
+/// [`VertexMatch::is_ambiguous`] tells.
+///
+/// # Errors
+/// [`Error::LengthMismatch`], [`Error::TooFewPoints`] (fewer than 3), [`Error::NonFinite`],
+/// and [`Error::NotFound`] when the estimator fails for every labelling.
+pub fn match_vertices<E>(
+    model_points: &[Vector3<f64>],
+    detected_pixels: &[Vector2<f64>],
+    estimator: E,
+    options: &MatchOptions,
+) -> Result<VertexMatch>
+where
+    E: Fn(&[Vector3<f64>], &[Vector2<f64>]) -> Result<LabelFit>,
+{
+    let n = model_points.len();
+    if detected_pixels.len() != n {
+        return Err(Error::LengthMismatch {
+            left: "model_points",
+            left_len: n,
+            right: "detected_pixels",
+            right_len: detected_pixels.len(),
+        });
+    }
+    if n < 3 {
+        return Err(Error::TooFewPoints {
+            what: "vertex correspondence",
+            need: 3,
+            got: n,
+            hint: "",
+        });
+    }
+    check_finite("model_points", model_points.iter().flat_map(|p| p.iter()))?;
+    check_finite(
+        "detected_pixels",
+        detected_pixels.iter().flat_map(|p| p.iter()),
+    )?;
+    for (argument, value) in [("tie_ratio", options.tie_ratio), ("tie_px", options.tie_px)] {
+        if !value.is_finite() || value < 0.0 {
+            return Err(Error::InvalidValue {
+                argument,
+                value,
+                reason: "must be finite and ≥ 0",
+            });
+        }
+    }
+    let index = |shift: usize, reversed: bool, k: usize| {
+        if reversed {
+            (shift + n - k % n) % n
+        } else {
+            (shift + k) % n
+        }
+    };
+    let mut tried: Vec<(Labelling, Option<Pose>)> = Vec::with_capacity(2 * n);
+    let mut last_error = None;
+    for reversed in [false, true] {
+        for shift in 0..n {
+            let px: Vec<Vector2<f64>> = (0..n)
+                .map(|k| detected_pixels[index(shift, reversed, k)])
+                .collect();
+            let (rms, pose) = match estimator(model_points, &px) {
+                Ok(fit) if fit.rms_px.is_finite() => (fit.rms_px, Some(fit.ref_from_camera)),
+                Ok(_) => (f64::INFINITY, None),
+                Err(e) => {
+                    last_error = Some(e);
+                    (f64::INFINITY, None)
+                }
+            };
+            tried.push((
+                Labelling {
+                    shift,
+                    reversed,
+                    rms_px: rms,
+                },
+                pose,
+            ));
+        }
+    }
+    let best_idx = (0..tried.len())
+        .min_by(|&a, &b| tried[a].0.rms_px.total_cmp(&tried[b].0.rms_px))
+        .unwrap_or(0);
+    let best_rms = tried[best_idx].0.rms_px;
+    if !best_rms.is_finite() {
+        return Err(Error::NotFound {
+            what: "vertex correspondence",
+            reason: format!(
+                "the camera estimator failed for all {} labellings (last error: {})",
+                tried.len(),
+                last_error.map_or_else(|| "non-finite cost".to_string(), |e| e.to_string())
+            ),
+        });
+    }
+    let limit = options.tie_ratio * best_rms + options.tie_px;
+    let ties: Vec<usize> = (0..tried.len())
+        .filter(|&i| tried[i].0.rms_px <= limit)
+        .collect();
+    let mut chosen = best_idx;
+    let mut by_prior = false;
+    if let (Some(prior), true) = (options.prior_ref_from_camera, ties.len() > 1) {
+        let centroid = model_points.iter().sum::<Vector3<f64>>() / n as f64;
+        let reach = (prior.translation - centroid).norm().max(1e-12);
+        let distance = |pose: &Pose| {
+            let dr = prior.rotation.transpose() * pose.rotation;
+            let angle = ((dr.trace() - 1.0) / 2.0).clamp(-1.0, 1.0).acos();
+            angle + (pose.translation - prior.translation).norm() / reach
+        };
+        if let Some(&i) = ties.iter().min_by(|&&a, &&b| {
+            let da = tried[a].1.as_ref().map_or(f64::INFINITY, distance);
+            let db = tried[b].1.as_ref().map_or(f64::INFINITY, distance);
+            da.total_cmp(&db)
+        }) {
+            by_prior = i != best_idx;
+            chosen = i;
+        }
+    }
+    let second = tried
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| *i != chosen)
+        .map(|(_, t)| t.0.rms_px)
+        .fold(f64::INFINITY, f64::min);
+    let (lab, pose) = tried[chosen];
+    let order: Vec<usize> = (0..n).map(|k| index(lab.shift, lab.reversed, k)).collect();
+    let ref_from_camera = pose.ok_or_else(|| Error::NotFound {
+        what: "vertex correspondence",
+        reason: "the chosen labelling has no pose".into(),
+    })?;
+    let ambiguity = if second.is_finite() && second > 0.0 {
+        (lab.rms_px / second).min(1.0)
+    } else if second == 0.0 {
+        1.0
+    } else {
+        0.0
+    };
+    Ok(VertexMatch {
+        pixels: order.iter().map(|&i| detected_pixels[i]).collect(),
+        order,
+        labelling: lab,
+        ref_from_camera,
+        rms_px: lab.rms_px,
+        second_rms_px: second,
+        ambiguity,
+        tied: ties.len(),
+        chosen_by_prior: by_prior,
+        labellings: tried.iter().map(|t| t.0).collect(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::{render_target, RenderOptions};
+    use crate::scene::{Scene, SceneRng};
+
+    /// Renders a scene and returns (detection, per-vertex errors in px against the truth,
+    /// matched by nearest neighbour).
+    pub(crate) fn detect_scene(
+        scene: &Scene,
+        render: &RenderOptions,
+        detect: &DetectOptions,
+    ) -> Result<(Detection, Vec<f64>)> {
+        let img = render_target(
+            &scene.points,
+            &scene.sensor,
+            &scene.intrinsics,
+            &scene.ref_from_camera,
+            render,
+        )?;
+        let det = detect_hexagon(&img, detect)?;
+        let errs = scene
+            .pixels
+            .iter()
+            .map(|t| {
+                det.vertices
+                    .iter()
+                    .map(|v| (v - t).norm())
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .collect();
+        Ok((det, errs))
+    }
+
+    fn rms(e: &[f64]) -> f64 {
+        (e.iter().map(|x| x * x).sum::<f64>() / e.len() as f64).sqrt()
+    }
+
+    #[test]
+    #[ignore]
+    fn debug_hull() {
+        let s = Scene::paper(1).unwrap();
+        println!("truth {:?}", s.pixels);
+        let img = render_target(
+            &s.points,
+            &s.sensor,
+            &s.intrinsics,
+            &s.ref_from_camera,
+            &RenderOptions {
+                polarity: Polarity::Dark,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let roi = clip_roi(&img, None).unwrap();
+        let blobs = label_blobs(&img, &roi, 125, &[false], 64.0);
+        for b in &blobs {
+            if b.area < 150000.0 {
+                println!("hull {:?}", blob_hull(b));
+            }
+        }
+    }
+
+    #[test]
+    #[ignore]
+    fn explore_accuracy() {
+        let mut scenes: Vec<Scene> = [0, 1, 3, 4]
+            .iter()
+            .map(|&i| Scene::paper(i).unwrap())
+            .collect();
+        let mut rng = SceneRng::new(42);
+        for _ in 0..6 {
+            scenes.push(Scene::random_paper_view(&mut rng).unwrap());
+        }
+        for method in [Subpixel::None, Subpixel::GradientLines, Subpixel::EdgeModel] {
+            for blur in [0.0, 0.6] {
+                let mut all = Vec::new();
+                for (k, s) in scenes.iter().enumerate() {
+                    let ro = RenderOptions {
+                        noise_sigma: 2.0,
+                        blur_sigma: blur,
+                        seed: k as u64,
+                        polarity: if k % 2 == 0 {
+                            Polarity::Bright
+                        } else {
+                            Polarity::Dark
+                        },
+                        ..RenderOptions::default()
+                    };
+                    let t = std::time::Instant::now();
+                    let (det, e) = detect_scene(
+                        s,
+                        &ro,
+                        &DetectOptions {
+                            subpixel: method,
+                            ..Default::default()
+                        },
+                    )
+                    .unwrap();
+                    let dt = t.elapsed();
+                    println!(
+                        "{method:?} blur {blur} scene {k}: rms {:.4} max {:.4} ({:?}) sigma {:.2?} lens {:.0?}",
+                        rms(&e),
+                        e.iter().cloned().fold(0.0, f64::max),
+                        dt,
+                        det.report.sides.iter().map(|s| s.blur_sigma).collect::<Vec<_>>(),
+                        det.report.sides.iter().map(|s| s.length_px).collect::<Vec<_>>()
+                    );
+                    all.extend(e);
+                }
+                println!("== {method:?} blur {blur}: RMS {:.4}", rms(&all));
+            }
+        }
+    }
+}
