@@ -9,10 +9,13 @@
 //! 3. Outline: the convex hull of each blob's pixel squares (from the first and last run of
 //!    every row), reduced to six corners by Visvalingam–Whyatt (repeatedly drop the vertex
 //!    that spans the smallest triangle with its neighbours).
-//! 4. Score in [0, 1]: solidity (blob area / hull area) × fit (largest distance of a hull
-//!    vertex from the six-corner polygon) × corner distinctness (the smallest distance of a
-//!    corner from the chord of its neighbours: a rectangle or pentagon has a spurious one).
-//!    The best blob wins; the report counts the blobs that pass.
+//! 4. Score in [0, 1], a product of smooth terms: solidity (blob area / hull area); fit
+//!    (the mean gap between hull and six-corner polygon, area difference / perimeter:
+//!    0.3–0.7 px for a hexagon, 0.09 R for a circle of radius R; and the largest gap, which
+//!    allows for the corners); corner distinctness (the smallest distance of a corner from
+//!    the chord of its neighbours: a rectangle or pentagon has a spurious one of ≤ 1.5 px);
+//!    and sides of at least ~10 px (what the sub-pixel fit needs). The best blob wins; the
+//!    report counts the blobs that pass.
 //! 5. Sub-pixel corners: every side is a straight edge. Its line is fitted to the grey
 //!    levels of the pixels near it, away from the corners, by Gauss-Newton on the exact
 //!    model of a blurred straight edge seen through square pixels:
@@ -367,7 +370,9 @@ fn clip_roi(image: &GrayImage, roi: Option<Roi>) -> Result<Rect> {
 fn otsu_threshold(image: &GrayImage, roi: &Rect) -> Option<u8> {
     let mut hist = [0u64; 256];
     let w = image.width as usize;
-    for r in roi.y0..roi.y0 + roi.height {
+    // Every other row is plenty for a threshold and halves the cost.
+    let step = if roi.height >= 64 { 2 } else { 1 };
+    for r in (roi.y0..roi.y0 + roi.height).step_by(step) {
         let row = &image.data[r as usize * w + roi.x0 as usize..][..roi.width as usize];
         for &v in row {
             hist[v as usize] += 1;
@@ -463,6 +468,15 @@ fn label_blobs(
         while c < row.len() {
             let bright = row[c] > threshold;
             let s = c;
+            // Skip whole 16-byte chunks of one class (the count vectorises), then bytes.
+            while c + 16 <= row.len() {
+                let n = row[c..c + 16].iter().filter(|&&v| v > threshold).count();
+                if (bright && n == 16) || (!bright && n == 0) {
+                    c += 16;
+                } else {
+                    break;
+                }
+            }
             while c < row.len() && (row[c] > threshold) == bright {
                 c += 1;
             }
@@ -548,24 +562,35 @@ fn cross(o: &Vector2<f64>, a: &Vector2<f64>, b: &Vector2<f64>) -> f64 {
     (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x)
 }
 
-/// Convex hull of the blob's pixel squares (Andrew's monotone chain).
+/// Convex hull of the blob's pixel squares: Andrew's monotone chain on the points ordered
+/// by (y, x), which the rows give without sorting (at each horizontal pixel border only the
+/// leftmost and rightmost square corners matter).
 fn blob_hull(blob: &Blob) -> Vec<Vector2<f64>> {
-    let mut pts: Vec<Vector2<f64>> = Vec::with_capacity(4 * blob.rows.len());
+    let mut pts: Vec<Vector2<f64>> = Vec::with_capacity(2 * blob.rows.len() + 2);
+    let mut prev: Option<(u32, u32)> = None;
     for &(r, s, e) in &blob.rows {
-        let (r, s, e) = (f64::from(r), f64::from(s), f64::from(e));
-        pts.push(Vector2::new(s - 0.5, r - 0.5));
-        pts.push(Vector2::new(s - 0.5, r + 0.5));
-        pts.push(Vector2::new(e - 0.5, r - 0.5));
-        pts.push(Vector2::new(e - 0.5, r + 0.5));
+        let (lo, hi) = match prev {
+            Some((ps, pe)) => (s.min(ps), e.max(pe)),
+            None => (s, e),
+        };
+        let y = f64::from(r) - 0.5;
+        pts.push(Vector2::new(f64::from(lo) - 0.5, y));
+        if hi > lo {
+            pts.push(Vector2::new(f64::from(hi) - 0.5, y));
+        }
+        prev = Some((s, e));
     }
-    pts.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
-    pts.dedup();
+    if let (Some((ps, pe)), Some(&(r, _, _))) = (prev, blob.rows.last()) {
+        let y = f64::from(r) + 0.5;
+        pts.push(Vector2::new(f64::from(ps) - 0.5, y));
+        pts.push(Vector2::new(f64::from(pe) - 0.5, y));
+    }
     if pts.len() < 3 {
         return pts;
     }
     let mut hull: Vec<Vector2<f64>> = Vec::with_capacity(64);
     for p in pts.iter().chain(pts.iter().rev().skip(1)) {
-        while hull.len() >= 2 && cross(&hull[hull.len() - 2], &hull[hull.len() - 1], p) <= 0.0 {
+        while hull.len() >= 2 && cross(&hull[hull.len() - 2], &hull[hull.len() - 1], p) >= 0.0 {
             hull.pop();
         }
         hull.push(*p);
@@ -677,11 +702,21 @@ fn evaluate_blob(blob: &Blob) -> Candidate {
         .map(|i| corner_height(&six[(i + 5) % 6], &six[i], &six[(i + 1) % 6]))
         .fold(f64::INFINITY, f64::min);
     let solidity = blob.area / hull_area.max(1e-12);
-    let tol = 1.5 + 0.01 * size;
-    let fit = 1.0 / (1.0 + (d6 / tol).powi(4));
-    let corner = 1.0 - (-(h_min / 1.5).powi(2)).exp();
+    let perimeter: f64 = (0..6).map(|i| (six[(i + 1) % 6] - six[i]).norm()).sum();
+    let shortest = (0..6)
+        .map(|i| (six[(i + 1) % 6] - six[i]).norm())
+        .fold(f64::INFINITY, f64::min);
+    // Mean gap between the hull and the six-corner polygon: ~0.1–0.3 px for a hexagon,
+    // 0.09 R for a circle of radius R. The largest gap allows for the corners.
+    let gap = (hull_area - polygon_area(&six)) / perimeter.max(1e-12);
+    let fit_mean = 1.0 / (1.0 + (gap / (1.0 + 0.003 * size)).powi(4));
+    let fit_max = 1.0 / (1.0 + (d6 / (3.0 + 0.02 * size)).powi(4));
+    // The sub-pixel fit needs sides of ~10 px and more.
+    let long_enough = ((shortest - 6.0) / 4.0).clamp(0.0, 1.0);
+    // Spurious corners (a side split in two) stand out by at most ~1.5 px at any size.
+    let corner = ((h_min - 1.5) / 2.0).clamp(0.0, 1.0);
     let solid = ((solidity - 0.8) / 0.15).clamp(0.0, 1.0);
-    cand.score = fit * corner * solid;
+    cand.score = fit_mean * fit_max * corner * solid * long_enough;
     cand.corners = six;
     cand
 }
@@ -837,7 +872,10 @@ impl Sampler<'_> {
             return;
         }
         let count = (o_hi - o_lo + 1) as usize;
-        let stride = count.div_ceil(b.max_lines.max(1)).max(1);
+        let stride = pick_stride(
+            count.div_ceil(b.max_lines.max(1)).max(1),
+            (n_other / n_main).abs(),
+        );
         let half = b.band / n_main.abs();
         let (i_lo, i_hi) = if horizontal {
             (y_lo, y_hi)
@@ -847,6 +885,21 @@ impl Sampler<'_> {
         for o in (o_lo..=o_hi).step_by(stride) {
             let of = o as f64;
             let mid = (line.c - n_other * of) / n_main;
+            // Whole cross-sections only: a column cut by a neighbouring side would sample
+            // the edge profile asymmetrically, and any mismatch between the model's and the
+            // image's profile would then tilt the line.
+            let on_line = if horizontal {
+                Vector2::new(of, mid)
+            } else {
+                Vector2::new(mid, of)
+            };
+            let ends = [on_line + line.n * b.band, on_line - line.n * b.band];
+            if ends
+                .iter()
+                .any(|e| prev.dist(e) > -b.clear || next.dist(e) > -b.clear)
+            {
+                continue;
+            }
             let a0 = ((mid - half).floor() as i64).max(i_lo);
             let a1 = ((mid + half).ceil() as i64).min(i_hi);
             for inner in a0..=a1 {
@@ -858,6 +911,25 @@ impl Sampler<'_> {
             }
         }
     }
+}
+
+/// A subsampling stride ≥ `min` (columns or rows) whose step of the edge's sub-pixel phase,
+/// `frac(stride · slope)`, is nearest a golden-ratio fraction: the sampled cross-sections
+/// then cover all phases evenly. With a stride that makes the phase step nearly 0 (e.g.
+/// 3 for a slope of 1/3), every sample sees the edge at the same phase and any small
+/// phase-dependent mismatch of the edge model (e.g. a sampled blur kernel in the image)
+/// no longer averages out.
+fn pick_stride(min: usize, slope: f64) -> usize {
+    if min <= 1 {
+        return 1;
+    }
+    let badness = |s: usize| {
+        let beta = (s as f64 * slope).fract();
+        (beta - 0.381_966).abs().min((beta - 0.618_034).abs())
+    };
+    (min..min + 4)
+        .min_by(|&a, &b| badness(a).total_cmp(&badness(b)))
+        .unwrap_or(min)
 }
 
 fn corners_of(lines: &[Line; 6]) -> Option<Vec<Vector2<f64>>> {
@@ -910,8 +982,13 @@ fn refine_corners(
     if method == Subpixel::EdgeModel {
         let mut sigma = [0.7f64; 6];
         let mut levels: [Option<(f64, f64)>; 6] = [None; 6];
-        // Pass 0 on a subsample of the side, pass 1 on every pixel from there.
-        for max_lines in [40, usize::MAX] {
+        // Up to 96 lines across each side: the noise limit is then a few thousandths of a
+        // pixel, and the frame stays within the time budget. The band and the corner
+        // clearance depend on the blur; a second pass runs only when the fitted blur is far
+        // from the one assumed.
+        let max_lines = 96;
+        for _pass in 0..2 {
+            let assumed = sigma;
             let mut new_lines = lines;
             for i in 0..6 {
                 let sg = sigma[i].clamp(0.0, 3.0);
@@ -942,12 +1019,20 @@ fn refine_corners(
             lines = new_lines;
             corners =
                 corners_of(&lines).ok_or_else(|| not_converged("parallel neighbouring sides"))?;
+            if sigma
+                .iter()
+                .zip(&assumed)
+                .all(|(a, b)| (a - b).abs() < 0.25)
+            {
+                break;
+            }
         }
     }
     // A refined corner far from the coarse one means the fit ran away.
     let size = polygon_area(coarse).sqrt();
     for (i, (c, k)) in corners.iter().zip(coarse).enumerate() {
-        if !(c.x.is_finite() && c.y.is_finite()) || (c - k).norm() > 3.0 + 0.05 * size {
+        // (At an obtuse corner the hull vertex can sit a few px along a side.)
+        if !(c.x.is_finite() && c.y.is_finite()) || (c - k).norm() > 3.0 + 0.15 * size {
             return Err(Error::NotConverged {
                 what: "sub-pixel corner refinement",
                 reason: format!(
@@ -1228,8 +1313,8 @@ fn fit_edge_model(
             a[(k, k)] = a[(k, k)] * (1.0 + 1e-9) + 1e-12;
         }
         let step = a.cholesky()?.solve(&jtr);
-        // Converged: the line moves by less than 1e-4 px along a 100 px side.
-        if step[1].abs() < 1e-4 && (step[0] * 50.0).abs() < 1e-4 {
+        // Converged: the line moves by less than 2e-4 px along a 100 px side.
+        if step[1].abs() < 2e-4 && (step[0] * 50.0).abs() < 2e-4 {
             break;
         }
         base = Some((cur, cost, step));
@@ -1561,7 +1646,7 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::render::{render_target, RenderOptions};
+    use crate::render::{render_polygons, render_target, RenderOptions};
     use crate::scene::{Scene, SceneRng};
 
     /// Renders a scene and returns (detection, per-vertex errors in px against the truth,
@@ -1596,79 +1681,541 @@ mod tests {
         (e.iter().map(|x| x * x).sum::<f64>() / e.len() as f64).sqrt()
     }
 
-    #[test]
-    #[ignore]
-    fn debug_hull() {
-        let s = Scene::paper(1).unwrap();
-        println!("truth {:?}", s.pixels);
-        let img = render_target(
-            &s.points,
-            &s.sensor,
-            &s.intrinsics,
-            &s.ref_from_camera,
-            &RenderOptions {
-                polarity: Polarity::Dark,
-                ..Default::default()
+    fn opts(render_seed: u64, blur: f64, dark: bool) -> RenderOptions {
+        RenderOptions {
+            noise_sigma: 2.0,
+            blur_sigma: blur,
+            seed: render_seed,
+            polarity: if dark {
+                Polarity::Dark
+            } else {
+                Polarity::Bright
             },
-        )
-        .unwrap();
-        let roi = clip_roi(&img, None).unwrap();
-        let blobs = label_blobs(&img, &roi, 125, &[false], 64.0);
-        for b in &blobs {
-            if b.area < 150000.0 {
-                println!("hull {:?}", blob_hull(b));
+            ..RenderOptions::default()
+        }
+    }
+
+    /// Vertex RMS over scenes, both polarities alternating.
+    fn rms_over(scenes: &[Scene], blur: f64, method: Subpixel) -> (f64, f64) {
+        let mut all = Vec::new();
+        for (k, s) in scenes.iter().enumerate() {
+            let (_, e) = detect_scene(
+                s,
+                &opts(k as u64 + 100, blur, k % 2 == 1),
+                &DetectOptions {
+                    subpixel: method,
+                    ..Default::default()
+                },
+            )
+            .unwrap_or_else(|e| panic!("scene {k}: {e}"));
+            all.extend(e);
+        }
+        (rms(&all), all.iter().cloned().fold(0.0, f64::max))
+    }
+
+    fn paper_scenes() -> Vec<Scene> {
+        // View 2 (145°) is partly outside the image (see the clipped test).
+        [0, 1, 3, 4]
+            .iter()
+            .map(|&i| Scene::paper(i).unwrap())
+            .collect()
+    }
+
+    #[test]
+    fn edge_profile_matches_exact_pixel_coverage_and_its_derivatives() {
+        // σ = 0: F(−t) is the area of the pixel square inside the half-plane n·p ≤ c.
+        for angle in [0.0f64, 0.2, 0.7, std::f64::consts::FRAC_PI_4, 1.3] {
+            let n = Vector2::new(angle.cos(), angle.sin());
+            let c = n.dot(&Vector2::new(10.3, 9.8));
+            let u = Vector2::new(-n.y, n.x);
+            // A big polygon whose one side is the line.
+            let p0 = Vector2::new(10.3, 9.8) - u * 40.0;
+            let p1 = Vector2::new(10.3, 9.8) + u * 40.0;
+            let poly = vec![p0, p1, p1 - n * 40.0, p0 - n * 40.0];
+            let cov =
+                crate::render::coverage(20, 20, &[poly], crate::render::Antialias::Exact).unwrap();
+            let (a, w) = box_widths(&n);
+            for r in 5..15 {
+                for col in 5..15 {
+                    let p = Vector2::new(col as f64, r as f64);
+                    let t = n.dot(&p) - c;
+                    let (f, _, _) = edge_profile(-t, a, w, 0.0);
+                    assert!(
+                        (f - cov[r * 20 + col]).abs() < 1e-9,
+                        "angle {angle} pixel ({col},{r}): {f} vs {}",
+                        cov[r * 20 + col]
+                    );
+                }
+            }
+        }
+        // Derivatives by central differences, blurred and sharp-limit forms.
+        for (a, w, sigma) in [(0.9, 0.43, 0.6), (1.0, 0.0, 0.5), (0.8, 0.6, 0.05)] {
+            for x in [-1.3, -0.4, 0.0, 0.25, 0.9] {
+                let (_, d, dv) = edge_profile(x, a, w, sigma);
+                let h = 1e-5;
+                let fd = (edge_profile(x + h, a, w, sigma).0 - edge_profile(x - h, a, w, sigma).0)
+                    / (2.0 * h);
+                let v = sigma * sigma;
+                let fv = (edge_profile(x, a, w, (v + h).sqrt()).0
+                    - edge_profile(x, a, w, (v - h).sqrt()).0)
+                    / (2.0 * h);
+                assert!((d - fd).abs() < 1e-5, "dF/dx {d} vs {fd}");
+                assert!((dv - fv).abs() < 1e-4, "dF/dv {dv} vs {fv}");
             }
         }
     }
 
     #[test]
-    #[ignore]
-    fn explore_accuracy() {
-        let mut scenes: Vec<Scene> = [0, 1, 3, 4]
-            .iter()
-            .map(|&i| Scene::paper(i).unwrap())
+    fn paper_views_sharp_meet_0_01_px() {
+        let (r, m) = rms_over(&paper_scenes(), 0.0, Subpixel::EdgeModel);
+        assert!(r <= 0.01, "vertex RMS {r:.4} px (max {m:.4})");
+    }
+
+    #[test]
+    fn paper_views_blurred_meet_0_02_px() {
+        let (r, m) = rms_over(&paper_scenes(), 0.6, Subpixel::EdgeModel);
+        assert!(r <= 0.02, "vertex RMS {r:.4} px (max {m:.4})");
+    }
+
+    #[test]
+    fn random_views_both_polarities_meet_the_targets() {
+        let mut rng = SceneRng::new(2024);
+        let scenes: Vec<Scene> = (0..4)
+            .map(|_| Scene::random_paper_view(&mut rng).unwrap())
             .collect();
-        let mut rng = SceneRng::new(42);
-        for _ in 0..6 {
-            scenes.push(Scene::random_paper_view(&mut rng).unwrap());
-        }
-        for method in [Subpixel::None, Subpixel::GradientLines, Subpixel::EdgeModel] {
+        let (sharp, _) = rms_over(&scenes, 0.0, Subpixel::EdgeModel);
+        let (blur, _) = rms_over(&scenes, 0.6, Subpixel::EdgeModel);
+        assert!(
+            sharp <= 0.01 && blur <= 0.02,
+            "sharp {sharp:.4} blur {blur:.4}"
+        );
+        // The coarse corners are what the refinement starts from: about a pixel.
+        let (coarse, _) = rms_over(&scenes, 0.0, Subpixel::None);
+        assert!(coarse > 0.2 && coarse < 3.0, "coarse {coarse}");
+    }
+
+    /// The 100-view accuracy run of issue 5 (run with `--release -- --ignored`).
+    #[test]
+    #[ignore]
+    fn hundred_random_views_accuracy() {
+        let mut rng = SceneRng::new(5);
+        let scenes: Vec<Scene> = (0..100)
+            .map(|_| Scene::random_paper_view(&mut rng).unwrap())
+            .collect();
+        let mut report = Vec::new();
+        for method in [Subpixel::EdgeModel, Subpixel::GradientLines] {
             for blur in [0.0, 0.6] {
-                let mut all = Vec::new();
-                for (k, s) in scenes.iter().enumerate() {
-                    let ro = RenderOptions {
-                        noise_sigma: 2.0,
-                        blur_sigma: blur,
-                        seed: k as u64,
-                        polarity: if k % 2 == 0 {
-                            Polarity::Bright
-                        } else {
-                            Polarity::Dark
-                        },
-                        ..RenderOptions::default()
-                    };
-                    let t = std::time::Instant::now();
-                    let (det, e) = detect_scene(
-                        s,
-                        &ro,
-                        &DetectOptions {
-                            subpixel: method,
-                            ..Default::default()
-                        },
-                    )
-                    .unwrap();
-                    let dt = t.elapsed();
-                    println!(
-                        "{method:?} blur {blur} scene {k}: rms {:.4} max {:.4} ({:?}) sigma {:.2?} lens {:.0?}",
-                        rms(&e),
-                        e.iter().cloned().fold(0.0, f64::max),
-                        dt,
-                        det.report.sides.iter().map(|s| s.blur_sigma).collect::<Vec<_>>(),
-                        det.report.sides.iter().map(|s| s.length_px).collect::<Vec<_>>()
-                    );
-                    all.extend(e);
-                }
-                println!("== {method:?} blur {blur}: RMS {:.4}", rms(&all));
+                let (r, m) = rms_over(&scenes, blur, method);
+                println!("100 random views, {method:?}, blur {blur}: vertex RMS {r:.4} px, max {m:.4} px");
+                report.push((method, blur, r));
+            }
+        }
+        let (p_sharp, _) = rms_over(&paper_scenes(), 0.0, Subpixel::EdgeModel);
+        let (p_blur, _) = rms_over(&paper_scenes(), 0.6, Subpixel::EdgeModel);
+        println!("paper views, EdgeModel: sharp {p_sharp:.4} px, blur 0.6 {p_blur:.4} px");
+        assert!(report[0].2 <= 0.01, "{report:?}");
+        assert!(report[1].2 <= 0.02, "{report:?}");
+    }
+
+    #[test]
+    fn vertices_are_counter_clockwise_on_screen_from_the_topmost() {
+        let s = Scene::paper_150().unwrap();
+        let (det, _) = detect_scene(&s, &opts(1, 0.0, false), &DetectOptions::default()).unwrap();
+        let v = &det.vertices;
+        assert_eq!(v.len(), 6);
+        assert!(crate::render::signed_area(v) < 0.0);
+        assert!(v.iter().all(|p| p.y >= v[0].y));
+        // The report describes the same polygon.
+        assert_eq!(det.report.sides.len(), 6);
+        assert_eq!(det.report.candidates, 1);
+        assert_eq!(det.report.hexagons, 1);
+        assert_eq!(det.report.polarity, Polarity::Bright);
+        assert!(
+            (det.report.contrast - 190.0).abs() < 3.0,
+            "{}",
+            det.report.contrast
+        );
+        assert!(det.report.score > 0.9);
+        for (side, (a, b)) in det
+            .report
+            .sides
+            .iter()
+            .zip(v.iter().zip(v.iter().cycle().skip(1)))
+        {
+            assert!((side.length_px - (b - a).norm()).abs() < 1e-9);
+            // Residuals at the noise level (σ = 2 plus quantisation).
+            assert!(
+                side.residual_rms > 1.5 && side.residual_rms < 2.6,
+                "{side:?}"
+            );
+            assert!(side.blur_sigma < 0.1);
+        }
+        for (c, f) in det.report.coarse_vertices.iter().zip(v) {
+            assert!((c - f).norm() < 3.0);
+        }
+        // The blur is measured.
+        let (det, _) = detect_scene(&s, &opts(1, 1.0, true), &DetectOptions::default()).unwrap();
+        assert_eq!(det.report.polarity, Polarity::Dark);
+        for side in &det.report.sides {
+            assert!((side.blur_sigma - 1.0).abs() < 0.1, "{side:?}");
+        }
+    }
+
+    #[test]
+    fn polarity_option_restricts_the_search() {
+        let s = Scene::paper_150().unwrap();
+        let dark_only = DetectOptions {
+            polarity: Polarity::Dark,
+            ..Default::default()
+        };
+        let err = detect_scene(&s, &opts(1, 0.0, false), &dark_only).unwrap_err();
+        assert!(matches!(err, Error::NotFound { .. }), "{err}");
+        assert!(detect_scene(&s, &opts(1, 0.0, true), &dark_only).is_ok());
+    }
+
+    fn hexagon_at(centre: Vector2<f64>, radius: f64, turn: f64, squash: f64) -> Vec<Vector2<f64>> {
+        (0..6)
+            .map(|i| {
+                let a = turn + i as f64 * std::f64::consts::TAU / 6.0;
+                centre + Vector2::new(radius * a.cos(), squash * radius * a.sin())
+            })
+            .collect()
+    }
+
+    fn nearest_errors(found: &[Vector2<f64>], truth: &[Vector2<f64>]) -> Vec<f64> {
+        truth
+            .iter()
+            .map(|t| {
+                found
+                    .iter()
+                    .map(|v| (v - t).norm())
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn no_hexagon_is_not_found_with_the_best_score() {
+        let circle: Vec<Vector2<f64>> = (0..48)
+            .map(|i| {
+                let a = i as f64 * std::f64::consts::TAU / 48.0;
+                Vector2::new(80.0 + 40.0 * a.cos(), 60.0 + 40.0 * a.sin())
+            })
+            .collect();
+        let rect = vec![
+            Vector2::new(150.0, 20.0),
+            Vector2::new(220.0, 25.0),
+            Vector2::new(215.0, 90.0),
+            Vector2::new(148.0, 85.0),
+        ];
+        let img = render_polygons(240, 130, &[circle, rect], &opts(3, 0.0, false)).unwrap();
+        let err = detect_hexagon(&img, &DetectOptions::default()).unwrap_err();
+        match &err {
+            Error::NotFound { what, reason } => {
+                assert_eq!(*what, "hexagon");
+                assert!(
+                    reason.contains("best candidate score") && reason.contains("2 candidates"),
+                    "{reason}"
+                );
+            }
+            other => panic!("{other}"),
+        }
+        // A flat image has nothing to threshold.
+        let flat = GrayImage::filled(50, 40, 77);
+        assert!(matches!(
+            detect_hexagon(&flat, &DetectOptions::default()),
+            Err(Error::NotFound { .. })
+        ));
+    }
+
+    #[test]
+    fn several_hexagons_best_chosen_and_counted_roi_selects() {
+        let big = hexagon_at(Vector2::new(90.0, 80.0), 55.0, 0.2, 0.9);
+        let small = hexagon_at(Vector2::new(250.0, 90.0), 35.0, 0.5, 1.0);
+        let img = render_polygons(
+            320,
+            180,
+            &[big.clone(), small.clone()],
+            &opts(4, 0.0, false),
+        )
+        .unwrap();
+        let det = detect_hexagon(&img, &DetectOptions::default()).unwrap();
+        assert_eq!(det.report.hexagons, 2);
+        let e_big = rms(&nearest_errors(&det.vertices, &big));
+        let e_small = rms(&nearest_errors(&det.vertices, &small));
+        assert!(e_big.min(e_small) < 0.02, "{e_big} {e_small}");
+        // A ROI around the small one finds exactly it, in full-image coordinates.
+        let roi = DetectOptions {
+            roi: Some(Roi {
+                x: 190,
+                y: 30,
+                width: 120,
+                height: 120,
+            }),
+            ..Default::default()
+        };
+        let det = detect_hexagon(&img, &roi).unwrap();
+        assert_eq!(det.report.hexagons, 1);
+        assert!(rms(&nearest_errors(&det.vertices, &small)) < 0.02);
+        let outside = DetectOptions {
+            roi: Some(Roi {
+                x: 400,
+                y: 0,
+                width: 10,
+                height: 10,
+            }),
+            ..Default::default()
+        };
+        assert!(matches!(
+            detect_hexagon(&img, &outside),
+            Err(Error::InvalidValue {
+                argument: "roi",
+                ..
+            })
+        ));
+    }
+
+    #[test]
+    fn clutter_does_not_disturb_the_detection() {
+        let s = Scene::paper(4).unwrap();
+        let ro = RenderOptions {
+            clutter: 8,
+            ..opts(9, 0.0, false)
+        };
+        let (det, e) = detect_scene(&s, &ro, &DetectOptions::default()).unwrap();
+        assert!(det.report.candidates > 1, "{:?}", det.report);
+        assert_eq!(det.report.hexagons, 1);
+        assert!(rms(&e) < 0.01, "{}", rms(&e));
+    }
+
+    #[test]
+    fn hexagon_touching_the_border_is_clipped_naming_the_corners() {
+        // The paper's 145° view falls partly below the bottom edge.
+        let s = Scene::paper(2).unwrap();
+        let err = detect_scene(&s, &opts(1, 0.0, false), &DetectOptions::default()).unwrap_err();
+        match &err {
+            Error::Clipped {
+                vertices, detail, ..
+            } => {
+                assert!(!vertices.is_empty());
+                assert!(detail.contains("on border"), "{detail}");
+            }
+            other => panic!("expected Clipped, got {other}"),
+        }
+        assert_eq!(err.kind(), crate::ErrorKind::NotFound);
+        // A ROI that cuts through a hexagon clips it too.
+        let s = Scene::paper_150().unwrap();
+        let roi = DetectOptions {
+            roi: Some(Roi {
+                x: 0,
+                y: 0,
+                width: 768,
+                height: 300,
+            }),
+            ..Default::default()
+        };
+        assert!(matches!(
+            detect_scene(&s, &opts(1, 0.0, false), &roi),
+            Err(Error::Clipped { .. })
+        ));
+    }
+
+    #[test]
+    fn bad_inputs_are_typed_errors() {
+        let zero = GrayImage {
+            width: 0,
+            height: 0,
+            data: vec![],
+        };
+        assert!(matches!(
+            detect_hexagon(&zero, &DetectOptions::default()),
+            Err(Error::BadShape { .. })
+        ));
+        let short = GrayImage {
+            width: 10,
+            height: 10,
+            data: vec![0; 99],
+        };
+        assert!(matches!(
+            detect_hexagon(&short, &DetectOptions::default()),
+            Err(Error::BadShape { .. })
+        ));
+        let img = GrayImage::filled(10, 10, 0);
+        let bad = DetectOptions {
+            min_area_px: f64::NAN,
+            ..Default::default()
+        };
+        assert!(matches!(
+            detect_hexagon(&img, &bad),
+            Err(Error::InvalidValue {
+                argument: "min_area_px",
+                ..
+            })
+        ));
+    }
+
+    fn true_order(det: &[Vector2<f64>], truth: &[Vector2<f64>]) -> Vec<usize> {
+        truth
+            .iter()
+            .map(|t| {
+                (0..det.len())
+                    .min_by(|&a, &b| (det[a] - t).norm().total_cmp(&(det[b] - t).norm()))
+                    .unwrap()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn correspondence_is_right_on_the_irregular_paper_bolt() {
+        let mut scenes = paper_scenes();
+        let mut rng = SceneRng::new(77);
+        scenes.extend((0..4).map(|_| Scene::random_paper_view(&mut rng).unwrap()));
+        for (k, s) in scenes.iter().enumerate() {
+            let (det, _) = detect_scene(
+                s,
+                &opts(k as u64, 0.6, k % 2 == 0),
+                &DetectOptions::default(),
+            )
+            .unwrap();
+            let m = match_vertices(
+                &s.points,
+                &det.vertices,
+                lines_estimator(s.sensor),
+                &MatchOptions::default(),
+            )
+            .unwrap();
+            assert_eq!(m.order, true_order(&det.vertices, &s.pixels), "scene {k}");
+            assert_eq!(m.tied, 1, "scene {k}: {:?}", m.labellings);
+            assert!(!m.is_ambiguous());
+            assert!(m.ambiguity < 0.1, "scene {k}: {}", m.ambiguity);
+            // (The linear solver is no least-squares fit: on the ill-conditioned bolt its
+            // RMS reaches ~1 px even for 0.005 px vertices, so only the margin to the
+            // runner-up is asserted.)
+            assert!(m.second_rms_px > 10.0 * m.rms_px);
+            assert_eq!(m.labellings.len(), 12);
+            for (p, q) in m.pixels.iter().zip(&s.pixels) {
+                assert!((p - q).norm() < 0.05);
+            }
+        }
+    }
+
+    #[test]
+    fn symmetric_hexagon_is_ambiguous_and_resolved_by_the_prior() {
+        let regular: Vec<Vector3<f64>> = (0..6)
+            .map(|i| {
+                let a = i as f64 * std::f64::consts::TAU / 6.0;
+                Vector3::new(4.0 * a.cos(), 4.0 * a.sin(), 0.0)
+            })
+            .collect();
+        let mut rng = SceneRng::new(3);
+        let s =
+            Scene::random_view(&mut rng, &regular, &Vector3::z(), (200.0, 300.0), 40.0).unwrap();
+        let (det, _) = detect_scene(&s, &opts(2, 0.0, false), &DetectOptions::default()).unwrap();
+        let truth = true_order(&det.vertices, &s.pixels);
+        let plain = match_vertices(
+            &regular,
+            &det.vertices,
+            lines_estimator(s.sensor),
+            &MatchOptions::default(),
+        )
+        .unwrap();
+        assert!(
+            plain.is_ambiguous() && plain.tied >= 6,
+            "{:?}",
+            plain.labellings
+        );
+        assert!(plain.ambiguity > 0.3, "{}", plain.ambiguity);
+        // A prior within a few degrees and centimetres of the truth picks the right one.
+        let prior = Pose::new(
+            crate::rotation::exp_so3(&Vector3::new(0.03, -0.02, 0.05)) * s.ref_from_camera.rotation,
+            s.ref_from_camera.translation + Vector3::new(0.5, -0.3, 0.4),
+        );
+        let with_prior = match_vertices(
+            &regular,
+            &det.vertices,
+            lines_estimator(s.sensor),
+            &MatchOptions {
+                prior_ref_from_camera: Some(prior),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(with_prior.order, truth);
+        assert!(with_prior.is_ambiguous());
+    }
+
+    #[test]
+    fn match_vertices_errors() {
+        let s = Scene::paper_150().unwrap();
+        let est = lines_estimator(s.sensor);
+        assert!(matches!(
+            match_vertices(&s.points, &s.pixels[..5], &est, &MatchOptions::default()),
+            Err(Error::LengthMismatch { .. })
+        ));
+        let failing = |_: &[Vector3<f64>], _: &[Vector2<f64>]| -> Result<LabelFit> {
+            Err(Error::Degenerate {
+                what: "test",
+                reason: "always".into(),
+            })
+        };
+        let err =
+            match_vertices(&s.points, &s.pixels, failing, &MatchOptions::default()).unwrap_err();
+        assert!(
+            matches!(err, Error::NotFound { .. }) && err.to_string().contains("always"),
+            "{err}"
+        );
+        let mut nan = s.pixels.clone();
+        nan[2].x = f64::NAN;
+        assert!(matches!(
+            match_vertices(&s.points, &nan, &est, &MatchOptions::default()),
+            Err(Error::NonFinite { .. })
+        ));
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig {
+            cases: 12,
+            rng_seed: proptest::test_runner::RngSeed::Fixed(0x5EED),
+            failure_persistence: None,
+            .. proptest::prelude::ProptestConfig::default()
+        })]
+
+        /// Random irregular hexagons (any roll, squashed, both polarities), 80–120 px
+        /// across: every corner within 0.05 px under σ = 2 noise (the noise limit at this
+        /// size is ~0.01–0.02 px per corner).
+        #[test]
+        fn random_hexagons_are_found_accurately(
+            cx in 95.0f64..105.0, cy in 70.0f64..80.0, radius in 40.0f64..60.0,
+            turn in 0.0f64..6.3, squash in 0.55f64..1.0, dark: bool, seed in 0u64..1000,
+        ) {
+            let mut hex = hexagon_at(Vector2::new(cx, cy), radius, turn, squash);
+            // Irregular: move every corner a little.
+            let mut rng = SceneRng::new(seed);
+            for p in &mut hex {
+                *p += Vector2::new(rng.range(-3.0, 3.0), rng.range(-3.0, 3.0));
+            }
+            let img = render_polygons(200, 150, &[hex.clone()], &opts(seed, 0.0, dark)).unwrap();
+            let det = detect_hexagon(&img, &DetectOptions::default()).unwrap();
+            let e = nearest_errors(&det.vertices, &hex);
+            proptest::prop_assert!(e.iter().all(|x| *x < 0.05), "{:?}", e);
+        }
+
+        /// Arbitrary bytes never panic the decoder, and arbitrary small images never panic
+        /// the detector.
+        #[test]
+        fn random_bytes_and_images_do_not_panic(
+            bytes in proptest::collection::vec(0u8..=255, 0..200),
+            w in 1u32..40, h in 1u32..40, seed in 0u64..1000,
+        ) {
+            let _ = crate::gray::decode_image(&bytes);
+            let mut png_like = b"\x89PNG\r\n\x1a\n".to_vec();
+            png_like.extend_from_slice(&bytes);
+            let _ = crate::gray::decode_image(&png_like);
+            let mut rng = SceneRng::new(seed);
+            let data: Vec<u8> = (0..w * h).map(|_| (rng.next_u64() % 256) as u8).collect();
+            let img = GrayImage::new(w, h, data).unwrap();
+            if let Ok(det) = detect_hexagon(&img, &DetectOptions { min_area_px: 4.0, ..Default::default() }) {
+                proptest::prop_assert!(det.vertices.iter().all(|v| v.x.is_finite() && v.y.is_finite()));
             }
         }
     }
