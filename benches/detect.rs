@@ -1,5 +1,7 @@
 //! Rendering and hexagon detection on a 768×494 frame of the paper's 150° view (noise
 //! σ = 2 grey levels), sharp and with a 0.6 px blur.
+// A benchmark may stop at the first failure.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use basepose::hexagon::{detect_hexagon, DetectOptions, Subpixel};
 use basepose::render::{render_target, RenderOptions};

@@ -6,6 +6,8 @@
 //! rounding differences between platforms' `exp`), and (2) decoding the PNG and detecting
 //! the hexagon gives the true vertices. `BASEPOSE_REGENERATE=1 cargo test --test
 //! golden_images` rewrites the files from the cases below.
+// Test code: a failure is a panic.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use std::path::PathBuf;
 
