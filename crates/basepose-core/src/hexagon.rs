@@ -1368,8 +1368,9 @@ fn normal_equations(
     let s = p.v.max(0.0).sqrt();
     let u = Vector2::new(-p.n.y, p.n.x);
     let e = p.fin - p.fout;
-    let mut jtj = SMatrix::<f64, 5, 5>::zeros();
-    let mut jtr = SVector::<f64, 5>::zeros();
+    // The 15 distinct entries of the symmetric JᵀJ, row by row of its upper triangle.
+    let mut upper = [0.0f64; 15];
+    let mut jtr = [0.0f64; 5];
     let mut cost = 0.0;
     for (q, g) in pixels {
         let d = q - p.m;
@@ -1378,11 +1379,26 @@ fn normal_equations(
         let r = g - (p.fout + e * cov);
         cost += r * r;
         // ∂I/∂t = −e·F'(−t); ∂t/∂α = along-side coordinate, ∂t/∂δ = −1.
-        let j = SVector::<f64, 5>::new(-e * dens * u.dot(&d), e * dens, e * dv, cov, 1.0 - cov);
-        jtj += j * j.transpose();
-        jtr += j * r;
+        let j = [-e * dens * u.dot(&d), e * dens, e * dv, cov, 1.0 - cov];
+        let mut k = 0;
+        for a in 0..5 {
+            jtr[a] += j[a] * r;
+            for b in a..5 {
+                upper[k] += j[a] * j[b];
+                k += 1;
+            }
+        }
     }
-    (cost, jtj, jtr)
+    let mut jtj = SMatrix::<f64, 5, 5>::zeros();
+    let mut k = 0;
+    for a in 0..5 {
+        for b in a..5 {
+            jtj[(a, b)] = upper[k];
+            jtj[(b, a)] = upper[k];
+            k += 1;
+        }
+    }
+    (cost, jtj, SVector::<f64, 5>::from(jtr))
 }
 
 #[inline]
