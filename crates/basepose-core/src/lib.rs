@@ -12,18 +12,26 @@
 pub mod camera;
 pub mod crlb;
 pub mod error;
+pub mod gray;
+pub mod hexagon;
 pub mod interop;
 pub mod lines;
 pub mod montecarlo;
 pub mod pnp;
 pub mod pose;
 pub mod refine;
+pub mod render;
 pub mod rotation;
 pub mod scene;
 
 pub use camera::{Distortion, Intrinsics, Sensor};
 pub use crlb::{crlb, PrecisionSummary};
 pub use error::{Error, ErrorKind, Result};
+pub use gray::{decode_image, read_image, GrayImage};
+pub use hexagon::{
+    detect_hexagon, lines_estimator, match_vertices, DetectOptions, Detection, DetectionReport, LabelFit, Labelling,
+    MatchOptions, Roi, SideFit, Subpixel, VertexMatch,
+};
 pub use lines::{solve_lines, CameraEstimate, LineMethod, LineOptions};
 pub use pnp::solve_pose_linear;
 pub use pose::Pose;
@@ -31,3 +39,4 @@ pub use refine::{
     estimate_camera, planar_flip, refine_camera, DistortionMode, EstimateOptions, LmOptions, LmReport, RobustLoss,
     StartKind, StopReason,
 };
+pub use render::{render_polygons, render_target, Antialias, Polarity, RenderOptions};
