@@ -222,6 +222,17 @@ pub enum Error {
         /// Details (best candidate score, ...).
         reason: String,
     },
+    /// An error in one row of a batch (e.g. one joint configuration of `fk_batch`).
+    #[error("{argument} row {row}: {error}")]
+    InRow {
+        /// Name of the batch argument.
+        argument: &'static str,
+        /// Index of the failing row.
+        row: usize,
+        /// The error of that row.
+        #[source]
+        error: Box<Error>,
+    },
 }
 
 impl Error {
@@ -246,6 +257,7 @@ impl Error {
             Error::UnknownLink { .. } | Error::NotFound { .. } => ErrorKind::NotFound,
             Error::NotBelow { .. } | Error::Parse { .. } => ErrorKind::Config,
             Error::NotConverged { .. } => ErrorKind::Convergence,
+            Error::InRow { error, .. } => error.kind(),
         }
     }
 }

@@ -8,15 +8,25 @@
 //! ^R H_C (rotation = camera axes in {R}, translation = camera centre in {R}). Pixels
 //! follow OpenCV: the centre of pixel (column c, row r) is at (c, r).
 #![deny(missing_docs)]
+// `!(x > t)` is deliberate across the crate: it rejects NaN together with small values.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::nonminimal_bool)]
+// Tests may unwrap and panic (house rule); library code may not.
+#![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
+pub mod base;
 pub mod camera;
 pub mod error;
+pub mod kinematics;
 pub mod lines;
 pub mod pose;
 pub mod rotation;
 pub mod scene;
 
+pub use base::{
+    locate_base, out_of_plane, planar_correction, planar_pose, pose_from_planar, OutOfPlane,
+};
 pub use camera::{Distortion, Intrinsics, Sensor};
 pub use error::{Error, ErrorKind, Result};
+pub use kinematics::{DhConvention, DhJoint, DhRow, FkOptions, JointKind, SerialChain};
 pub use lines::{solve_lines, CameraEstimate, LineMethod, LineOptions};
 pub use pose::Pose;

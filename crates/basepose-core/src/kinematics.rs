@@ -1,0 +1,921 @@
+//! Serial kinematic chains: loading from URDF or a Denavit-Hartenberg table, forward
+//! kinematics, every link frame, batches, and the geometric Jacobian (SPEC §4).
+//!
+//! # Model
+//! A chain is a product of fixed transforms and joint motions from the base link to the
+//! tip link:
+//!
+//! `base_from_tip(q) = F_0 · M_1(q_1) · F_1 · M_2(q_2) · … · M_n(q_n) · F_n`
+//!
+//! where each `F_i` is the composition of every fixed transform between two moving joints
+//! (URDF joint origins, fixed joints, DH constants), multiplied out once when the chain is
+//! built, and `M_i` is a rotation about (revolute, continuous) or a translation along
+//! (prismatic) the joint axis, given in the joint frame. So the hot loop costs one rigid
+//! multiply per moving joint plus the joint motion itself; for an axis along ±x, ±y or ±z
+//! the motion is one `sin_cos` and a rotation of two columns (a few multiplies).
+//!
+//! # URDF
+//! A URDF joint moves its child link by `parent_from_child = T(xyz) · R(rpy) · M(q)`, with
+//! `R(rpy) = Rz(yaw) · Ry(pitch) · Rx(roll)` (fixed-axis X-Y-Z, as the URDF specification
+//! defines it; [`rotation::from_rpy`]) and `M(q)` the motion about or along the unit axis
+//! `<axis xyz>` (default x). Revolute and prismatic joints take their `<limit lower upper>`
+//! as urdf-rs reports it (URDF ≥ 1.2 with no limit: unbounded); continuous joints are
+//! unbounded. Floating, planar and spherical joints, and mimic joints, are refused on the
+//! path; links off the base-tip path are ignored.
+//!
+//! # Denavit-Hartenberg
+//! A row `(a, α, d, θ)` with joint variable `q` gives the transform from frame i−1 to
+//! frame i:
+//! - classic (standard, Denavit & Hartenberg 1955 as in Spong):
+//!   `ᶦ⁻¹T_i = Rz(θ) · Tz(d) · Tx(a) · Rx(α)`;
+//! - modified (Craig, *Introduction to Robotics*, the row holds `a_{i−1}, α_{i−1}`):
+//!   `ᶦ⁻¹T_i = Rx(α) · Tx(a) · Rz(θ) · Tz(d)`.
+//!
+//! For a revolute row the joint angle is `θ = q + theta` (`theta` is the offset); for a
+//! prismatic row `d = q + d` (`d` is the offset) and `θ = theta` is constant.
+//!
+//! # Jacobian
+//! [`SerialChain::jacobian`] is the geometric Jacobian of the tip frame, 6 × dof, rows
+//! `[ω; v]`: angular velocity first, then the linear velocity of the tip origin, both in
+//! the base frame. Column i is `[z_i; z_i × (p_tip − p_i)]` for a revolute joint and
+//! `[0; z_i]` for a prismatic one (`z_i` the joint axis and `p_i` a point on it, in the base
+//! frame).
+
+pub mod examples;
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use nalgebra::{Matrix6xX, Unit, Vector3};
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::pose::Pose;
+use crate::rotation::{self, rot_x, rot_z};
+
+/// Batches with at least this many configurations are computed in parallel.
+const PARALLEL_MIN_ROWS: usize = 4096;
+
+/// The kind of a moving joint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum JointKind {
+    /// Rotation about the axis, within limits (radians).
+    Revolute,
+    /// Rotation about the axis without limits.
+    Continuous,
+    /// Translation along the axis, within limits (metres).
+    Prismatic,
+}
+
+/// Options of the forward-kinematics calls.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FkOptions {
+    /// Reject joint values outside `[lower, upper]` with [`Error::JointLimit`] (default
+    /// true). When false, values outside the limits are used as given, never clamped.
+    pub check_limits: bool,
+}
+
+impl Default for FkOptions {
+    fn default() -> Self {
+        Self { check_limits: true }
+    }
+}
+
+impl FkOptions {
+    /// Options that accept joint values outside the limits (still finite, still counted).
+    pub fn unchecked() -> Self {
+        Self {
+            check_limits: false,
+        }
+    }
+}
+
+/// The Denavit-Hartenberg convention of a table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum DhConvention {
+    /// `Rz(θ) · Tz(d) · Tx(a) · Rx(α)` (standard DH).
+    Classic,
+    /// `Rx(α) · Tx(a) · Rz(θ) · Tz(d)` (Craig's modified DH).
+    Modified,
+}
+
+impl DhConvention {
+    /// Parses `"classic"` / `"standard"` or `"modified"` / `"craig"` (case-insensitive).
+    pub fn parse(value: &str) -> Result<Self> {
+        match value.to_ascii_lowercase().as_str() {
+            "classic" | "standard" => Ok(Self::Classic),
+            "modified" | "craig" => Ok(Self::Modified),
+            _ => Err(Error::UnknownChoice {
+                argument: "convention",
+                value: value.to_string(),
+                allowed: "\"classic\", \"modified\"",
+            }),
+        }
+    }
+}
+
+/// The joint of a DH row.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum DhJoint {
+    /// The joint variable adds to θ.
+    Revolute,
+    /// The joint variable adds to d.
+    Prismatic,
+}
+
+/// One row of a Denavit-Hartenberg table (metres and radians); see the module doc for
+/// the equations of both conventions.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DhRow {
+    /// Link length a (classic: a_i; modified: a_{i−1}).
+    pub a: f64,
+    /// Link twist α (classic: α_i; modified: α_{i−1}).
+    pub alpha: f64,
+    /// Link offset d (the offset of the joint variable for a prismatic row).
+    pub d: f64,
+    /// Joint angle θ (the offset of the joint variable for a revolute row).
+    pub theta: f64,
+    /// Which of θ and d the joint variable moves.
+    pub kind: DhJoint,
+    /// Lower joint limit (−∞ for none).
+    pub lower: f64,
+    /// Upper joint limit (+∞ for none).
+    pub upper: f64,
+    /// Joint name; `None` gives `joint_<i>` (1-based).
+    pub name: Option<String>,
+}
+
+impl DhRow {
+    /// A revolute row without limits: `θ = q + theta`.
+    pub fn revolute(a: f64, alpha: f64, d: f64, theta: f64) -> Self {
+        Self {
+            a,
+            alpha,
+            d,
+            theta,
+            kind: DhJoint::Revolute,
+            lower: f64::NEG_INFINITY,
+            upper: f64::INFINITY,
+            name: None,
+        }
+    }
+
+    /// A prismatic row without limits: `d = q + d`.
+    pub fn prismatic(a: f64, alpha: f64, d: f64, theta: f64) -> Self {
+        Self {
+            kind: DhJoint::Prismatic,
+            ..Self::revolute(a, alpha, d, theta)
+        }
+    }
+
+    /// The same row with joint limits.
+    pub fn with_limits(mut self, lower: f64, upper: f64) -> Self {
+        self.lower = lower;
+        self.upper = upper;
+        self
+    }
+
+    /// The same row with a joint name.
+    pub fn named(mut self, name: &str) -> Self {
+        self.name = Some(name.to_string());
+        self
+    }
+}
+
+/// The principal axis of an axis-aligned joint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Principal {
+    X,
+    Y,
+    Z,
+}
+
+/// How a joint moves its frame; `sign` folds a −x/−y/−z axis into the variable.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Motion {
+    RotPrincipal(Principal, f64),
+    RotGeneral(Unit<Vector3<f64>>),
+    SlidePrincipal(Principal, f64),
+    SlideGeneral(Unit<Vector3<f64>>),
+}
+
+impl Motion {
+    fn new(kind: JointKind, axis: Unit<Vector3<f64>>) -> Self {
+        let principal = [
+            (Principal::X, axis.x, axis.y == 0.0 && axis.z == 0.0),
+            (Principal::Y, axis.y, axis.x == 0.0 && axis.z == 0.0),
+            (Principal::Z, axis.z, axis.x == 0.0 && axis.y == 0.0),
+        ]
+        .into_iter()
+        .find(|(_, _, aligned)| *aligned)
+        .map(|(p, c, _)| (p, c.signum()));
+        match (kind, principal) {
+            (JointKind::Prismatic, Some((p, s))) => Motion::SlidePrincipal(p, s),
+            (JointKind::Prismatic, None) => Motion::SlideGeneral(axis),
+            (_, Some((p, s))) => Motion::RotPrincipal(p, s),
+            (_, None) => Motion::RotGeneral(axis),
+        }
+    }
+
+    /// The unit axis in the joint frame.
+    fn axis(&self) -> Vector3<f64> {
+        match *self {
+            Motion::RotPrincipal(p, s) | Motion::SlidePrincipal(p, s) => match p {
+                Principal::X => Vector3::new(s, 0.0, 0.0),
+                Principal::Y => Vector3::new(0.0, s, 0.0),
+                Principal::Z => Vector3::new(0.0, 0.0, s),
+            },
+            Motion::RotGeneral(a) | Motion::SlideGeneral(a) => a.into_inner(),
+        }
+    }
+
+    fn is_prismatic(&self) -> bool {
+        matches!(self, Motion::SlidePrincipal(..) | Motion::SlideGeneral(_))
+    }
+
+    /// `pose ← pose · M(q)`, touching only what the motion changes.
+    #[inline(always)]
+    fn apply(&self, pose: &mut Pose, q: f64) {
+        let r = &mut pose.rotation;
+        match *self {
+            Motion::RotPrincipal(p, s) => {
+                let (sn, c) = (s * q).sin_cos();
+                // Right-multiplying by an elementary rotation mixes two columns:
+                // R·Rx: (c1, c2) ← (c·c1 + s·c2, c·c2 − s·c1); Ry: (c2, c0); Rz: (c0, c1).
+                let (i, j) = match p {
+                    Principal::X => (1, 2),
+                    Principal::Y => (2, 0),
+                    Principal::Z => (0, 1),
+                };
+                let ci: Vector3<f64> = r.column(i).into_owned();
+                let cj: Vector3<f64> = r.column(j).into_owned();
+                r.set_column(i, &(ci * c + cj * sn));
+                r.set_column(j, &(cj * c - ci * sn));
+            }
+            Motion::RotGeneral(axis) => {
+                let m = rotation::exp_so3(&(axis.into_inner() * q));
+                *r *= m;
+            }
+            Motion::SlidePrincipal(p, s) => {
+                let k = match p {
+                    Principal::X => 0,
+                    Principal::Y => 1,
+                    Principal::Z => 2,
+                };
+                pose.translation += r.column(k) * (s * q);
+            }
+            Motion::SlideGeneral(axis) => {
+                pose.translation += *r * (axis.into_inner() * q);
+            }
+        }
+    }
+}
+
+/// One step of the full chain description (used for link frames).
+#[derive(Debug, Clone, PartialEq)]
+enum Step {
+    Fixed(Pose),
+    Joint(usize),
+    Link(usize),
+}
+
+/// A moving joint of the hot path: the fixed transform before it, then its motion.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct HotJoint {
+    before: Pose,
+    motion: Motion,
+}
+
+/// A serial chain from a base link to a tip link.
+///
+/// Built by [`SerialChain::from_urdf_str`], [`SerialChain::from_urdf_file`],
+/// [`SerialChain::from_urdf`] or [`SerialChain::from_dh`]. Joint values are in radians
+/// (revolute, continuous) and metres (prismatic), in the order of
+/// [`SerialChain::joint_names`] (from the base towards the tip).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SerialChain {
+    names: Vec<String>,
+    kinds: Vec<JointKind>,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    link_names: Vec<String>,
+    steps: Vec<Step>,
+    hot: Vec<HotJoint>,
+    tip: Pose,
+}
+
+/// A joint on the URDF path as we need it.
+struct PathJoint<'a> {
+    joint: &'a urdf_rs::Joint,
+}
+
+fn parse_error(source_name: &str, message: String) -> Error {
+    Error::Parse {
+        source_name: source_name.to_string(),
+        message,
+    }
+}
+
+fn vec3(v: &urdf_rs::Vec3) -> Vector3<f64> {
+    Vector3::new(v.0[0], v.0[1], v.0[2])
+}
+
+impl SerialChain {
+    /// A chain from a URDF document held in a string, between the links `base_link` and
+    /// `tip_link` (the tip must be below the base). Errors name `"<string>"` as the source.
+    pub fn from_urdf_str(xml: &str, base_link: &str, tip_link: &str) -> Result<Self> {
+        Self::from_urdf_named(xml, "<string>", base_link, tip_link)
+    }
+
+    /// A chain from a URDF file. Reading the file is the only I/O of the crate; a read
+    /// failure is reported as [`Error::Parse`] with the path.
+    pub fn from_urdf_file(path: impl AsRef<Path>, base_link: &str, tip_link: &str) -> Result<Self> {
+        let path = path.as_ref();
+        let name = path.display().to_string();
+        let xml = std::fs::read_to_string(path)
+            .map_err(|e| parse_error(&name, format!("cannot read the file: {e}")))?;
+        Self::from_urdf_named(&xml, &name, base_link, tip_link)
+    }
+
+    /// A chain from either a URDF document (text whose first non-blank character is `<`)
+    /// or the path of a URDF file (anything else), as `bp.SerialChain.from_urdf` takes it.
+    pub fn from_urdf(path_or_xml: &str, base_link: &str, tip_link: &str) -> Result<Self> {
+        if path_or_xml.trim_start().starts_with('<') {
+            Self::from_urdf_str(path_or_xml, base_link, tip_link)
+        } else {
+            Self::from_urdf_file(path_or_xml, base_link, tip_link)
+        }
+    }
+
+    fn from_urdf_named(
+        xml: &str,
+        source_name: &str,
+        base_link: &str,
+        tip_link: &str,
+    ) -> Result<Self> {
+        let robot = urdf_rs::read_from_string(xml).map_err(|e| {
+            let place = xml_syntax_error(xml).map_or(String::new(), |p| format!(" ({p})"));
+            parse_error(source_name, format!("malformed URDF: {e}{place}"))
+        })?;
+        let path = urdf_path(&robot, source_name, base_link, tip_link)?;
+
+        let mut chain = SerialChain::empty(base_link);
+        for PathJoint { joint } in path {
+            let origin = &joint.origin;
+            let rpy = vec3(&origin.rpy);
+            let xyz = vec3(&origin.xyz);
+            if !(rpy.iter().chain(xyz.iter())).all(|v| v.is_finite()) {
+                return Err(parse_error(
+                    source_name,
+                    format!("joint {:?} has a non-finite origin", joint.name),
+                ));
+            }
+            chain.push_fixed(Pose::new(rotation::from_rpy(rpy.x, rpy.y, rpy.z), xyz));
+            let kind = match joint.joint_type {
+                urdf_rs::JointType::Fixed => None,
+                urdf_rs::JointType::Revolute => Some(JointKind::Revolute),
+                urdf_rs::JointType::Continuous => Some(JointKind::Continuous),
+                urdf_rs::JointType::Prismatic => Some(JointKind::Prismatic),
+                ref other => {
+                    return Err(parse_error(
+                        source_name,
+                        format!(
+                            "joint {:?} is of type {}; a serial chain takes revolute, \
+                             continuous, prismatic and fixed joints",
+                            joint.name,
+                            format!("{other:?}").to_lowercase()
+                        ),
+                    ))
+                }
+            };
+            if let Some(kind) = kind {
+                if joint.mimic.is_some() {
+                    return Err(parse_error(
+                        source_name,
+                        format!(
+                            "joint {:?} mimics another joint; mimic joints are not supported \
+                             on the chain",
+                            joint.name
+                        ),
+                    ));
+                }
+                let axis = vec3(&joint.axis.xyz);
+                let norm = axis.norm();
+                if !norm.is_finite() || norm < 1e-12 {
+                    return Err(parse_error(
+                        source_name,
+                        format!(
+                            "joint {:?} has axis {:?}, which has no direction",
+                            joint.name, joint.axis.xyz.0
+                        ),
+                    ));
+                }
+                let (lower, upper) = match kind {
+                    JointKind::Continuous => (f64::NEG_INFINITY, f64::INFINITY),
+                    _ => (joint.limit.lower, joint.limit.upper),
+                };
+                if lower.is_nan() || upper.is_nan() || lower > upper {
+                    return Err(parse_error(
+                        source_name,
+                        format!(
+                            "joint {:?} has limits [{lower}, {upper}]; need lower <= upper",
+                            joint.name
+                        ),
+                    ));
+                }
+                chain.push_joint(
+                    &joint.name,
+                    kind,
+                    Unit::new_unchecked(axis / norm),
+                    lower,
+                    upper,
+                );
+            }
+            chain.push_link(&joint.child.link);
+        }
+        chain.finish();
+        Ok(chain)
+    }
+
+    /// A chain from a Denavit-Hartenberg table (see the module doc for both conventions).
+    /// Links are named `frame_0` (the base) to `frame_<n>`; joints `joint_<i>` unless a
+    /// row is named.
+    ///
+    /// Fails on a non-finite `a`, `alpha`, `d` or `theta`, NaN limits, or `lower > upper`.
+    pub fn from_dh(rows: &[DhRow], convention: DhConvention) -> Result<Self> {
+        let mut chain = SerialChain::empty("frame_0");
+        for (i, row) in rows.iter().enumerate() {
+            for (index, value) in [row.a, row.alpha, row.d, row.theta].into_iter().enumerate() {
+                if !value.is_finite() {
+                    return Err(Error::NonFinite {
+                        argument: "dh_rows (a, alpha, d, theta)",
+                        index: 4 * i + index,
+                        value,
+                    });
+                }
+            }
+            if row.lower.is_nan() || row.upper.is_nan() || row.lower > row.upper {
+                return Err(Error::InvalidValue {
+                    argument: "dh_rows.lower",
+                    value: row.lower,
+                    reason: "limits must be ordered, lower <= upper, and not NaN",
+                });
+            }
+            let name = row
+                .name
+                .clone()
+                .unwrap_or_else(|| format!("joint_{}", i + 1));
+            let z = Unit::new_unchecked(Vector3::z());
+            let (kind, motion_kind) = match row.kind {
+                DhJoint::Revolute => {
+                    let kind = if row.lower.is_finite() || row.upper.is_finite() {
+                        JointKind::Revolute
+                    } else {
+                        JointKind::Continuous
+                    };
+                    (kind, JointKind::Revolute)
+                }
+                DhJoint::Prismatic => (JointKind::Prismatic, JointKind::Prismatic),
+            };
+            let tz = |d: f64| Pose::from_translation(Vector3::new(0.0, 0.0, d));
+            let tx_rx = Pose::new(rot_x(row.alpha), Vector3::new(row.a, 0.0, 0.0));
+            let rz = |t: f64| Pose::new(rot_z(t), Vector3::zeros());
+            let revolute = motion_kind == JointKind::Revolute;
+            match (convention, revolute) {
+                // Rz(θ0 + q) Tz(d) Tx(a) Rx(α)
+                (DhConvention::Classic, true) => {
+                    chain.push_fixed(rz(row.theta));
+                    chain.push_joint(&name, kind, z, row.lower, row.upper);
+                    chain.push_fixed(tz(row.d) * tx_rx);
+                }
+                // Rz(θ) Tz(d0 + q) Tx(a) Rx(α)
+                (DhConvention::Classic, false) => {
+                    chain.push_fixed(rz(row.theta) * tz(row.d));
+                    chain.push_joint(&name, kind, z, row.lower, row.upper);
+                    chain.push_fixed(tx_rx);
+                }
+                // Rx(α) Tx(a) Rz(θ0 + q) Tz(d)
+                (DhConvention::Modified, true) => {
+                    chain.push_fixed(tx_rx * rz(row.theta));
+                    chain.push_joint(&name, kind, z, row.lower, row.upper);
+                    chain.push_fixed(tz(row.d));
+                }
+                // Rx(α) Tx(a) Rz(θ) Tz(d0 + q)
+                (DhConvention::Modified, false) => {
+                    chain.push_fixed(tx_rx * rz(row.theta) * tz(row.d));
+                    chain.push_joint(&name, kind, z, row.lower, row.upper);
+                }
+            }
+            chain.push_link(&format!("frame_{}", i + 1));
+        }
+        chain.finish();
+        Ok(chain)
+    }
+
+    /// The same chain with a fixed transform before its old base: the new base link is
+    /// `name` and `base_from_old_base` places the old base in it.
+    pub fn with_base(mut self, name: &str, base_from_old_base: Pose) -> Self {
+        self.link_names.insert(0, name.to_string());
+        for step in &mut self.steps {
+            if let Step::Link(k) = step {
+                *k += 1;
+            }
+        }
+        // The old base stays a link frame, right after the offset.
+        self.steps
+            .splice(0..0, [Step::Link(0), Step::Fixed(base_from_old_base)]);
+        self.finish();
+        self
+    }
+
+    /// The same chain with a fixed transform after its old tip: the new tip link is
+    /// `name` and `old_tip_from_tip` places it in the old tip frame.
+    pub fn with_tip(mut self, name: &str, old_tip_from_tip: Pose) -> Self {
+        self.push_fixed(old_tip_from_tip);
+        self.push_link(name);
+        self.finish();
+        self
+    }
+
+    fn empty(base_link: &str) -> Self {
+        Self {
+            names: Vec::new(),
+            kinds: Vec::new(),
+            lower: Vec::new(),
+            upper: Vec::new(),
+            link_names: vec![base_link.to_string()],
+            steps: vec![Step::Link(0)],
+            hot: Vec::new(),
+            tip: Pose::identity(),
+        }
+    }
+
+    fn push_fixed(&mut self, pose: Pose) {
+        self.steps.push(Step::Fixed(pose));
+    }
+
+    fn push_link(&mut self, name: &str) {
+        self.link_names.push(name.to_string());
+        self.steps.push(Step::Link(self.link_names.len() - 1));
+    }
+
+    fn push_joint(
+        &mut self,
+        name: &str,
+        kind: JointKind,
+        axis: Unit<Vector3<f64>>,
+        lower: f64,
+        upper: f64,
+    ) {
+        self.names.push(name.to_string());
+        self.kinds.push(kind);
+        self.lower.push(lower);
+        self.upper.push(upper);
+        self.steps.push(Step::Joint(self.names.len() - 1));
+        self.hot.push(HotJoint {
+            before: Pose::identity(),
+            motion: Motion::new(kind, axis),
+        });
+    }
+
+    /// Pre-composes the fixed transforms between moving joints into the hot path.
+    fn finish(&mut self) {
+        let mut pending = Pose::identity();
+        for step in &self.steps {
+            match step {
+                Step::Fixed(p) => pending = pending * *p,
+                Step::Joint(i) => {
+                    self.hot[*i].before = pending;
+                    pending = Pose::identity();
+                }
+                Step::Link(_) => {}
+            }
+        }
+        self.tip = pending;
+    }
+
+    /// Number of moving joints.
+    pub fn dof(&self) -> usize {
+        self.names.len()
+    }
+
+    /// Names of the moving joints, base to tip.
+    pub fn joint_names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// Kinds of the moving joints, base to tip.
+    pub fn joint_kinds(&self) -> &[JointKind] {
+        &self.kinds
+    }
+
+    /// Lower joint limits (−∞ where there is none).
+    pub fn lower(&self) -> &[f64] {
+        &self.lower
+    }
+
+    /// Upper joint limits (+∞ where there is none).
+    pub fn upper(&self) -> &[f64] {
+        &self.upper
+    }
+
+    /// The links whose frames [`SerialChain::link_frames`] returns, base first, tip last.
+    pub fn link_names(&self) -> &[String] {
+        &self.link_names
+    }
+
+    /// The base link's name.
+    pub fn base_link(&self) -> &str {
+        self.link_names.first().map_or("", String::as_str)
+    }
+
+    /// The tip link's name.
+    pub fn tip_link(&self) -> &str {
+        self.link_names.last().map_or("", String::as_str)
+    }
+
+    /// The unit joint axes in their joint frames (the sign of a −x axis kept).
+    pub fn joint_axes(&self) -> Vec<Vector3<f64>> {
+        self.hot.iter().map(|h| h.motion.axis()).collect()
+    }
+
+    /// Checks a joint vector: length, finiteness, and (if asked) limits.
+    pub fn check_joints(&self, q: &[f64], options: &FkOptions) -> Result<()> {
+        if q.len() != self.dof() {
+            return Err(Error::JointCount {
+                expected: self.dof(),
+                got: q.len(),
+            });
+        }
+        for (index, &value) in q.iter().enumerate() {
+            if !value.is_finite() {
+                return Err(Error::NonFinite {
+                    argument: "joints",
+                    index,
+                    value,
+                });
+            }
+            if options.check_limits && !(self.lower[index] <= value && value <= self.upper[index]) {
+                return Err(Error::JointLimit {
+                    joint: self.names[index].clone(),
+                    value,
+                    lower: self.lower[index],
+                    upper: self.upper[index],
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Forward kinematics without any check (`q.len() == dof` is assumed).
+    #[inline]
+    fn fk_raw(&self, q: &[f64]) -> Pose {
+        let Some((first, rest)) = self.hot.split_first() else {
+            return self.tip;
+        };
+        let mut acc = first.before;
+        first.motion.apply(&mut acc, q[0]);
+        for (h, &qi) in rest.iter().zip(&q[1..]) {
+            acc = acc * h.before;
+            h.motion.apply(&mut acc, qi);
+        }
+        acc * self.tip
+    }
+
+    /// `base_from_tip` at joint values `q`, with limits checked.
+    ///
+    /// Fails with [`Error::JointCount`], [`Error::NonFinite`] or [`Error::JointLimit`].
+    pub fn base_from_tip(&self, q: &[f64]) -> Result<Pose> {
+        self.base_from_tip_with(q, &FkOptions::default())
+    }
+
+    /// `base_from_tip` at joint values `q` with the given options.
+    pub fn base_from_tip_with(&self, q: &[f64], options: &FkOptions) -> Result<Pose> {
+        self.check_joints(q, options)?;
+        Ok(self.fk_raw(q))
+    }
+
+    /// `base_from_link` of every link in [`SerialChain::link_names`] (base first, the
+    /// identity; tip last, equal to [`SerialChain::base_from_tip`]).
+    pub fn link_frames(&self, q: &[f64]) -> Result<Vec<Pose>> {
+        self.link_frames_with(q, &FkOptions::default())
+    }
+
+    /// [`SerialChain::link_frames`] with the given options.
+    pub fn link_frames_with(&self, q: &[f64], options: &FkOptions) -> Result<Vec<Pose>> {
+        self.check_joints(q, options)?;
+        let mut acc = Pose::identity();
+        let mut out = Vec::with_capacity(self.link_names.len());
+        for step in &self.steps {
+            match step {
+                Step::Fixed(p) => acc = acc * *p,
+                Step::Joint(i) => self.hot[*i].motion.apply(&mut acc, q[*i]),
+                Step::Link(_) => out.push(acc),
+            }
+        }
+        Ok(out)
+    }
+
+    /// `base_from_tip` for many configurations stored row-major in `q_rows` (M rows of
+    /// `dof` values, as a C-contiguous (M, dof) array). Large batches run in parallel.
+    ///
+    /// Every row is checked before any is computed; an error names its row
+    /// ([`Error::InRow`]). A chain with no moving joint takes an empty slice and returns
+    /// no pose: use [`SerialChain::fk_batch_rows`] for it.
+    pub fn fk_batch(&self, q_rows: &[f64]) -> Result<Vec<Pose>> {
+        self.fk_batch_with(q_rows, &FkOptions::default())
+    }
+
+    /// [`SerialChain::fk_batch`] with the given options.
+    pub fn fk_batch_with(&self, q_rows: &[f64], options: &FkOptions) -> Result<Vec<Pose>> {
+        let dof = self.dof();
+        if dof == 0 {
+            if q_rows.is_empty() {
+                return Ok(Vec::new());
+            }
+            return Err(Error::BadShape {
+                argument: "joints".into(),
+                expected: "(M, 0)".into(),
+                got: format!("{} values", q_rows.len()),
+            });
+        }
+        if !q_rows.len().is_multiple_of(dof) {
+            return Err(Error::BadShape {
+                argument: "joints".into(),
+                expected: format!("(M, {dof})"),
+                got: format!("{} values, not a multiple of {dof}", q_rows.len()),
+            });
+        }
+        for (row, q) in q_rows.chunks_exact(dof).enumerate() {
+            self.check_joints(q, options).map_err(|e| Error::InRow {
+                argument: "joints",
+                row,
+                error: Box::new(e),
+            })?;
+        }
+        let rows = q_rows.len() / dof;
+        if rows >= PARALLEL_MIN_ROWS {
+            let mut out = Vec::with_capacity(rows);
+            q_rows
+                .par_chunks_exact(dof)
+                .with_min_len(1024)
+                .map(|q| self.fk_raw(q))
+                .collect_into_vec(&mut out);
+            Ok(out)
+        } else {
+            Ok(q_rows.chunks_exact(dof).map(|q| self.fk_raw(q)).collect())
+        }
+    }
+
+    /// `base_from_tip` for a list of joint vectors (each of length `dof`).
+    pub fn fk_batch_rows<R: AsRef<[f64]> + Sync>(
+        &self,
+        rows: &[R],
+        options: &FkOptions,
+    ) -> Result<Vec<Pose>> {
+        for (row, q) in rows.iter().enumerate() {
+            self.check_joints(q.as_ref(), options)
+                .map_err(|e| Error::InRow {
+                    argument: "joints",
+                    row,
+                    error: Box::new(e),
+                })?;
+        }
+        if rows.len() >= PARALLEL_MIN_ROWS {
+            let mut out = Vec::with_capacity(rows.len());
+            rows.par_iter()
+                .with_min_len(1024)
+                .map(|q| self.fk_raw(q.as_ref()))
+                .collect_into_vec(&mut out);
+            Ok(out)
+        } else {
+            Ok(rows.iter().map(|q| self.fk_raw(q.as_ref())).collect())
+        }
+    }
+
+    /// The geometric Jacobian of the tip, 6 × dof: rows 0–2 the angular velocity, rows 3–5
+    /// the linear velocity of the tip origin, both in the base frame (module doc).
+    pub fn jacobian(&self, q: &[f64]) -> Result<Matrix6xX<f64>> {
+        self.jacobian_with(q, &FkOptions::default())
+    }
+
+    /// [`SerialChain::jacobian`] with the given options.
+    pub fn jacobian_with(&self, q: &[f64], options: &FkOptions) -> Result<Matrix6xX<f64>> {
+        self.check_joints(q, options)?;
+        let mut axes = Vec::with_capacity(self.dof());
+        let mut acc = Pose::identity();
+        for (h, &qi) in self.hot.iter().zip(q) {
+            acc = acc * h.before;
+            // The motion leaves its axis (through the joint-frame origin) fixed.
+            axes.push((acc.rotation * h.motion.axis(), acc.translation));
+            h.motion.apply(&mut acc, qi);
+        }
+        let p_tip = (acc * self.tip).translation;
+        let mut j = Matrix6xX::zeros(self.dof());
+        for (col, ((z, p), h)) in axes.iter().zip(&self.hot).enumerate() {
+            if h.motion.is_prismatic() {
+                j.fixed_view_mut::<3, 1>(3, col).copy_from(z);
+            } else {
+                j.fixed_view_mut::<3, 1>(0, col).copy_from(z);
+                j.fixed_view_mut::<3, 1>(3, col)
+                    .copy_from(&z.cross(&(p_tip - p)));
+            }
+        }
+        Ok(j)
+    }
+}
+
+/// `line L, column C: what` of the first XML syntax error, which urdf-rs reports without
+/// a position; `None` when the text is well-formed XML (the error is then in the content).
+fn xml_syntax_error(xml: &str) -> Option<String> {
+    use quick_xml::events::Event;
+    let place = |offset: usize| {
+        let before = &xml.as_bytes()[..offset.min(xml.len())];
+        let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
+        let column = before.iter().rev().take_while(|&&b| b != b'\n').count() + 1;
+        format!("line {line}, column {column}")
+    };
+    let mut reader = quick_xml::Reader::from_str(xml);
+    reader.config_mut().check_end_names = true;
+    let mut open: Vec<(String, usize)> = Vec::new();
+    let mut elements = 0usize;
+    loop {
+        let before = reader.buffer_position() as usize;
+        match reader.read_event() {
+            Ok(Event::Start(e)) => {
+                elements += 1;
+                let name = String::from_utf8_lossy(e.name().as_ref()).into_owned();
+                open.push((name, before));
+            }
+            Ok(Event::Empty(_)) => elements += 1,
+            Ok(Event::End(_)) => {
+                open.pop();
+            }
+            Ok(Event::Eof) => {
+                if let Some((name, at)) = open.last() {
+                    return Some(format!("{}: element <{name}> is never closed", place(*at)));
+                }
+                if elements == 0 {
+                    return Some(format!("{}: no XML element", place(xml.len())));
+                }
+                return None;
+            }
+            Ok(_) => {}
+            Err(e) => return Some(format!("{}: {e}", place(reader.error_position() as usize))),
+        }
+    }
+}
+
+/// The joints from `base_link` down to `tip_link`, in order.
+fn urdf_path<'a>(
+    robot: &'a urdf_rs::Robot,
+    source_name: &str,
+    base_link: &str,
+    tip_link: &str,
+) -> Result<Vec<PathJoint<'a>>> {
+    let known = |name: &str| robot.links.iter().any(|l| l.name == name);
+    for name in [base_link, tip_link] {
+        if !known(name) {
+            let available: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).collect();
+            return Err(Error::UnknownLink {
+                name: name.to_string(),
+                available: available.join(", "),
+            });
+        }
+    }
+    let mut parent_joint: HashMap<&str, &urdf_rs::Joint> = HashMap::new();
+    for joint in &robot.joints {
+        if let Some(previous) = parent_joint.insert(joint.child.link.as_str(), joint) {
+            return Err(parse_error(
+                source_name,
+                format!(
+                    "link {:?} is the child of two joints ({:?} and {:?}); a URDF is a tree",
+                    joint.child.link, previous.name, joint.name
+                ),
+            ));
+        }
+    }
+    let mut path = Vec::new();
+    let mut link = tip_link;
+    while link != base_link {
+        let Some(joint) = parent_joint.get(link) else {
+            return Err(Error::NotBelow {
+                base: base_link.to_string(),
+                tip: tip_link.to_string(),
+            });
+        };
+        if path.len() > robot.joints.len() {
+            return Err(parse_error(
+                source_name,
+                format!("the joints above link {tip_link:?} form a cycle"),
+            ));
+        }
+        path.push(PathJoint { joint });
+        link = joint.parent.link.as_str();
+    }
+    path.reverse();
+    Ok(path)
+}
+
+#[cfg(test)]
+mod tests;
