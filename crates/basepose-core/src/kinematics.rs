@@ -46,7 +46,7 @@ pub mod examples;
 use std::collections::HashMap;
 use std::path::Path;
 
-use nalgebra::{Matrix6xX, Unit, Vector3};
+use nalgebra::{ArrayStorage, Matrix3, Matrix6xX, Unit, Vector3};
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
@@ -180,94 +180,205 @@ impl DhRow {
         self.name = Some(name.to_string());
         self
     }
+
+    /// Finite `a, alpha, d, theta`; limits not NaN and ordered.
+    fn check(&self) -> Result<()> {
+        for (argument, value) in [
+            ("a", self.a),
+            ("alpha", self.alpha),
+            ("d", self.d),
+            ("theta", self.theta),
+        ] {
+            if !value.is_finite() {
+                return Err(Error::NonFinite {
+                    argument,
+                    index: 0,
+                    value,
+                });
+            }
+        }
+        if self.lower.is_nan() || self.upper.is_nan() || self.lower > self.upper {
+            return Err(Error::InvalidValue {
+                argument: "lower",
+                value: self.lower,
+                reason: "joint limits must not be NaN and need lower <= upper",
+            });
+        }
+        Ok(())
+    }
 }
 
-/// The principal axis of an axis-aligned joint.
+impl DhJoint {
+    /// Parses `"revolute"` or `"prismatic"` (case-insensitive).
+    pub fn parse(value: &str) -> Result<Self> {
+        match value.to_ascii_lowercase().as_str() {
+            "revolute" => Ok(Self::Revolute),
+            "prismatic" => Ok(Self::Prismatic),
+            _ => Err(Error::UnknownChoice {
+                argument: "kind",
+                value: value.to_string(),
+                allowed: "\"revolute\", \"prismatic\"",
+            }),
+        }
+    }
+}
+
+/// A rigid transform as plain column arrays: the hot loop's own type, so that every index
+/// is a constant and the compiler unrolls it (converted to [`Pose`] at the boundary).
 #[derive(Debug, Clone, Copy, PartialEq)]
-enum Principal {
-    X,
-    Y,
-    Z,
+struct Frame {
+    /// Rotation columns.
+    r: [[f64; 3]; 3],
+    t: [f64; 3],
 }
 
-/// How a joint moves its frame; `sign` folds a −x/−y/−z axis into the variable.
+impl Frame {
+    const IDENTITY: Frame = Frame {
+        r: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+        t: [0.0; 3],
+    };
+
+    fn from_pose(p: &Pose) -> Self {
+        Frame {
+            r: p.rotation.data.0,
+            t: [p.translation.x, p.translation.y, p.translation.z],
+        }
+    }
+
+    fn to_pose(self) -> Pose {
+        Pose::new(
+            Matrix3::from_data(ArrayStorage(self.r)),
+            Vector3::new(self.t[0], self.t[1], self.t[2]),
+        )
+    }
+
+    #[inline(always)]
+    fn rotate(&self, v: &[f64; 3]) -> [f64; 3] {
+        let r = &self.r;
+        [
+            r[0][0] * v[0] + r[1][0] * v[1] + r[2][0] * v[2],
+            r[0][1] * v[0] + r[1][1] * v[1] + r[2][1] * v[2],
+            r[0][2] * v[0] + r[1][2] * v[1] + r[2][2] * v[2],
+        ]
+    }
+
+    #[inline(always)]
+    fn mul(&self, b: &Frame) -> Frame {
+        let t = self.rotate(&b.t);
+        Frame {
+            r: [
+                self.rotate(&b.r[0]),
+                self.rotate(&b.r[1]),
+                self.rotate(&b.r[2]),
+            ],
+            t: [t[0] + self.t[0], t[1] + self.t[1], t[2] + self.t[2]],
+        }
+    }
+}
+
+/// `(a, b) ← (c·a + s·b, c·b − s·a)`: right-multiplying a rotation by an elementary
+/// rotation mixes two of its columns (x: columns 1, 2; y: 2, 0; z: 0, 1).
+#[inline(always)]
+fn mix(a: &mut [f64; 3], b: &mut [f64; 3], c: f64, s: f64) {
+    for k in 0..3 {
+        let (x, y) = (a[k], b[k]);
+        a[k] = c * x + s * y;
+        b[k] = c * y - s * x;
+    }
+}
+
+/// How a joint moves its frame. The `f64` of an axis-aligned joint is the sign of its
+/// axis (±1), folded into the joint variable; a general axis is a unit vector.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Motion {
-    RotPrincipal(Principal, f64),
-    RotGeneral(Unit<Vector3<f64>>),
-    SlidePrincipal(Principal, f64),
-    SlideGeneral(Unit<Vector3<f64>>),
+    RotX(f64),
+    RotY(f64),
+    RotZ(f64),
+    RotGeneral([f64; 3]),
+    SlideX(f64),
+    SlideY(f64),
+    SlideZ(f64),
+    SlideGeneral([f64; 3]),
 }
 
 impl Motion {
     fn new(kind: JointKind, axis: Unit<Vector3<f64>>) -> Self {
-        let principal = [
-            (Principal::X, axis.x, axis.y == 0.0 && axis.z == 0.0),
-            (Principal::Y, axis.y, axis.x == 0.0 && axis.z == 0.0),
-            (Principal::Z, axis.z, axis.x == 0.0 && axis.y == 0.0),
-        ]
-        .into_iter()
-        .find(|(_, _, aligned)| *aligned)
-        .map(|(p, c, _)| (p, c.signum()));
-        match (kind, principal) {
-            (JointKind::Prismatic, Some((p, s))) => Motion::SlidePrincipal(p, s),
-            (JointKind::Prismatic, None) => Motion::SlideGeneral(axis),
-            (_, Some((p, s))) => Motion::RotPrincipal(p, s),
-            (_, None) => Motion::RotGeneral(axis),
+        let a = [axis.x, axis.y, axis.z];
+        let slide = kind == JointKind::Prismatic;
+        match (a, slide) {
+            ([x, 0.0, 0.0], false) => Motion::RotX(x.signum()),
+            ([0.0, y, 0.0], false) => Motion::RotY(y.signum()),
+            ([0.0, 0.0, z], false) => Motion::RotZ(z.signum()),
+            (_, false) => Motion::RotGeneral(a),
+            ([x, 0.0, 0.0], true) => Motion::SlideX(x.signum()),
+            ([0.0, y, 0.0], true) => Motion::SlideY(y.signum()),
+            ([0.0, 0.0, z], true) => Motion::SlideZ(z.signum()),
+            (_, true) => Motion::SlideGeneral(a),
         }
     }
 
     /// The unit axis in the joint frame.
-    fn axis(&self) -> Vector3<f64> {
+    fn axis(&self) -> [f64; 3] {
         match *self {
-            Motion::RotPrincipal(p, s) | Motion::SlidePrincipal(p, s) => match p {
-                Principal::X => Vector3::new(s, 0.0, 0.0),
-                Principal::Y => Vector3::new(0.0, s, 0.0),
-                Principal::Z => Vector3::new(0.0, 0.0, s),
-            },
-            Motion::RotGeneral(a) | Motion::SlideGeneral(a) => a.into_inner(),
+            Motion::RotX(s) | Motion::SlideX(s) => [s, 0.0, 0.0],
+            Motion::RotY(s) | Motion::SlideY(s) => [0.0, s, 0.0],
+            Motion::RotZ(s) | Motion::SlideZ(s) => [0.0, 0.0, s],
+            Motion::RotGeneral(a) | Motion::SlideGeneral(a) => a,
         }
     }
 
     fn is_prismatic(&self) -> bool {
-        matches!(self, Motion::SlidePrincipal(..) | Motion::SlideGeneral(_))
+        matches!(
+            self,
+            Motion::SlideX(_) | Motion::SlideY(_) | Motion::SlideZ(_) | Motion::SlideGeneral(_)
+        )
     }
 
-    /// `pose ← pose · M(q)`, touching only what the motion changes.
+    /// `frame ← frame · M(q)`, touching only what the motion changes: one `sincos` and
+    /// 12 multiplies for an axis-aligned revolute joint, 3 for a prismatic one.
     #[inline(always)]
-    fn apply(&self, pose: &mut Pose, q: f64) {
-        let r = &mut pose.rotation;
+    fn apply(&self, f: &mut Frame, q: f64) {
+        let [c0, c1, c2] = &mut f.r;
         match *self {
-            Motion::RotPrincipal(p, s) => {
-                let (sn, c) = (s * q).sin_cos();
-                // Right-multiplying by an elementary rotation mixes two columns:
-                // R·Rx: (c1, c2) ← (c·c1 + s·c2, c·c2 − s·c1); Ry: (c2, c0); Rz: (c0, c1).
-                let (i, j) = match p {
-                    Principal::X => (1, 2),
-                    Principal::Y => (2, 0),
-                    Principal::Z => (0, 1),
+            Motion::RotX(sign) => {
+                let (s, c) = libm::sincos(sign * q);
+                mix(c1, c2, c, s);
+            }
+            Motion::RotY(sign) => {
+                let (s, c) = libm::sincos(sign * q);
+                mix(c2, c0, c, s);
+            }
+            Motion::RotZ(sign) => {
+                let (s, c) = libm::sincos(sign * q);
+                mix(c0, c1, c, s);
+            }
+            Motion::RotGeneral(a) => {
+                let m = rotation::exp_so3(&(Vector3::from(a) * q)).data.0;
+                let rot = Frame {
+                    r: f.r,
+                    t: [0.0; 3],
                 };
-                let ci: Vector3<f64> = r.column(i).into_owned();
-                let cj: Vector3<f64> = r.column(j).into_owned();
-                r.set_column(i, &(ci * c + cj * sn));
-                r.set_column(j, &(cj * c - ci * sn));
+                f.r = [rot.rotate(&m[0]), rot.rotate(&m[1]), rot.rotate(&m[2])];
             }
-            Motion::RotGeneral(axis) => {
-                let m = rotation::exp_so3(&(axis.into_inner() * q));
-                *r *= m;
-            }
-            Motion::SlidePrincipal(p, s) => {
-                let k = match p {
-                    Principal::X => 0,
-                    Principal::Y => 1,
-                    Principal::Z => 2,
-                };
-                pose.translation += r.column(k) * (s * q);
-            }
-            Motion::SlideGeneral(axis) => {
-                pose.translation += *r * (axis.into_inner() * q);
+            Motion::SlideX(sign) => slide(&mut f.t, c0, sign * q),
+            Motion::SlideY(sign) => slide(&mut f.t, c1, sign * q),
+            Motion::SlideZ(sign) => slide(&mut f.t, c2, sign * q),
+            Motion::SlideGeneral(a) => {
+                let d = Frame {
+                    r: f.r,
+                    t: [0.0; 3],
+                }
+                .rotate(&a);
+                slide(&mut f.t, &d, q);
             }
         }
+    }
+}
+
+#[inline(always)]
+fn slide(t: &mut [f64; 3], direction: &[f64; 3], q: f64) {
+    for k in 0..3 {
+        t[k] += direction[k] * q;
     }
 }
 
@@ -282,7 +393,7 @@ enum Step {
 /// A moving joint of the hot path: the fixed transform before it, then its motion.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct HotJoint {
-    before: Pose,
+    before: Frame,
     motion: Motion,
 }
 
@@ -301,7 +412,7 @@ pub struct SerialChain {
     link_names: Vec<String>,
     steps: Vec<Step>,
     hot: Vec<HotJoint>,
-    tip: Pose,
+    tip: Frame,
 }
 
 /// A joint on the URDF path as we need it.
@@ -441,26 +552,16 @@ impl SerialChain {
     /// Links are named `frame_0` (the base) to `frame_<n>`; joints `joint_<i>` unless a
     /// row is named.
     ///
-    /// Fails on a non-finite `a`, `alpha`, `d` or `theta`, NaN limits, or `lower > upper`.
+    /// Fails on a non-finite `a`, `alpha`, `d` or `theta`, NaN limits, or `lower > upper`,
+    /// as [`Error::InRow`] naming the row.
     pub fn from_dh(rows: &[DhRow], convention: DhConvention) -> Result<Self> {
         let mut chain = SerialChain::empty("frame_0");
         for (i, row) in rows.iter().enumerate() {
-            for (index, value) in [row.a, row.alpha, row.d, row.theta].into_iter().enumerate() {
-                if !value.is_finite() {
-                    return Err(Error::NonFinite {
-                        argument: "dh_rows (a, alpha, d, theta)",
-                        index: 4 * i + index,
-                        value,
-                    });
-                }
-            }
-            if row.lower.is_nan() || row.upper.is_nan() || row.lower > row.upper {
-                return Err(Error::InvalidValue {
-                    argument: "dh_rows.lower",
-                    value: row.lower,
-                    reason: "limits must be ordered, lower <= upper, and not NaN",
-                });
-            }
+            row.check().map_err(|e| Error::InRow {
+                argument: "dh_rows",
+                row: i,
+                error: Box::new(e),
+            })?;
             let name = row
                 .name
                 .clone()
@@ -546,7 +647,7 @@ impl SerialChain {
             link_names: vec![base_link.to_string()],
             steps: vec![Step::Link(0)],
             hot: Vec::new(),
-            tip: Pose::identity(),
+            tip: Frame::IDENTITY,
         }
     }
 
@@ -573,7 +674,7 @@ impl SerialChain {
         self.upper.push(upper);
         self.steps.push(Step::Joint(self.names.len() - 1));
         self.hot.push(HotJoint {
-            before: Pose::identity(),
+            before: Frame::IDENTITY,
             motion: Motion::new(kind, axis),
         });
     }
@@ -585,13 +686,13 @@ impl SerialChain {
             match step {
                 Step::Fixed(p) => pending = pending * *p,
                 Step::Joint(i) => {
-                    self.hot[*i].before = pending;
+                    self.hot[*i].before = Frame::from_pose(&pending);
                     pending = Pose::identity();
                 }
                 Step::Link(_) => {}
             }
         }
-        self.tip = pending;
+        self.tip = Frame::from_pose(&pending);
     }
 
     /// Number of moving joints.
@@ -636,7 +737,10 @@ impl SerialChain {
 
     /// The unit joint axes in their joint frames (the sign of a −x axis kept).
     pub fn joint_axes(&self) -> Vec<Vector3<f64>> {
-        self.hot.iter().map(|h| h.motion.axis()).collect()
+        self.hot
+            .iter()
+            .map(|h| Vector3::from(h.motion.axis()))
+            .collect()
     }
 
     /// Checks a joint vector: length, finiteness, and (if asked) limits.
@@ -670,16 +774,17 @@ impl SerialChain {
     /// Forward kinematics without any check (`q.len() == dof` is assumed).
     #[inline]
     fn fk_raw(&self, q: &[f64]) -> Pose {
-        let Some((first, rest)) = self.hot.split_first() else {
-            return self.tip;
+        let (Some((first, rest)), Some((q0, q_rest))) = (self.hot.split_first(), q.split_first())
+        else {
+            return self.tip.to_pose();
         };
         let mut acc = first.before;
-        first.motion.apply(&mut acc, q[0]);
-        for (h, &qi) in rest.iter().zip(&q[1..]) {
-            acc = acc * h.before;
+        first.motion.apply(&mut acc, *q0);
+        for (h, &qi) in rest.iter().zip(q_rest) {
+            acc = acc.mul(&h.before);
             h.motion.apply(&mut acc, qi);
         }
-        acc * self.tip
+        acc.mul(&self.tip).to_pose()
     }
 
     /// `base_from_tip` at joint values `q`, with limits checked.
@@ -704,13 +809,13 @@ impl SerialChain {
     /// [`SerialChain::link_frames`] with the given options.
     pub fn link_frames_with(&self, q: &[f64], options: &FkOptions) -> Result<Vec<Pose>> {
         self.check_joints(q, options)?;
-        let mut acc = Pose::identity();
+        let mut acc = Frame::IDENTITY;
         let mut out = Vec::with_capacity(self.link_names.len());
         for step in &self.steps {
             match step {
-                Step::Fixed(p) => acc = acc * *p,
+                Step::Fixed(p) => acc = acc.mul(&Frame::from_pose(p)),
                 Step::Joint(i) => self.hot[*i].motion.apply(&mut acc, q[*i]),
-                Step::Link(_) => out.push(acc),
+                Step::Link(_) => out.push(acc.to_pose()),
             }
         }
         Ok(out)
@@ -803,14 +908,15 @@ impl SerialChain {
     pub fn jacobian_with(&self, q: &[f64], options: &FkOptions) -> Result<Matrix6xX<f64>> {
         self.check_joints(q, options)?;
         let mut axes = Vec::with_capacity(self.dof());
-        let mut acc = Pose::identity();
+        let mut acc = Frame::IDENTITY;
         for (h, &qi) in self.hot.iter().zip(q) {
-            acc = acc * h.before;
+            acc = acc.mul(&h.before);
             // The motion leaves its axis (through the joint-frame origin) fixed.
-            axes.push((acc.rotation * h.motion.axis(), acc.translation));
+            let z = Vector3::from(acc.rotate(&h.motion.axis()));
+            axes.push((z, Vector3::from(acc.t)));
             h.motion.apply(&mut acc, qi);
         }
-        let p_tip = (acc * self.tip).translation;
+        let p_tip = acc.mul(&self.tip).to_pose().translation;
         let mut j = Matrix6xX::zeros(self.dof());
         for (col, ((z, p), h)) in axes.iter().zip(&self.hot).enumerate() {
             if h.motion.is_prismatic() {

@@ -654,14 +654,36 @@ fn batch_errors_name_the_row() {
 
 #[test]
 fn dh_errors() {
-    let rows = [DhRow::revolute(0.1, f64::NAN, 0.0, 0.0)];
+    let good = DhRow::revolute(0.1, 0.0, 0.0, 0.0);
+    let rows = [good.clone(), DhRow::revolute(0.1, f64::NAN, 0.0, 0.0)];
+    let err = SerialChain::from_dh(&rows, DhConvention::Classic).unwrap_err();
+    let Error::InRow {
+        argument,
+        row,
+        error,
+    } = &err
+    else {
+        panic!("{err:?}")
+    };
+    assert_eq!((*argument, *row), ("dh_rows", 1));
     assert!(matches!(
-        SerialChain::from_dh(&rows, DhConvention::Classic),
-        Err(Error::NonFinite { index: 1, .. })
+        **error,
+        Error::NonFinite {
+            argument: "alpha",
+            ..
+        }
     ));
-    let rows = [DhRow::revolute(0.1, 0.0, 0.0, 0.0).with_limits(1.0, -1.0)];
+    let rows = [good.with_limits(1.0, -1.0)];
+    let err = SerialChain::from_dh(&rows, DhConvention::Modified).unwrap_err();
+    assert!(
+        matches!(&err, Error::InRow { row: 0, error, .. } if matches!(**error, Error::InvalidValue { argument: "lower", .. }))
+    );
+    assert_eq!(DhJoint::parse("Prismatic").unwrap(), DhJoint::Prismatic);
     assert!(matches!(
-        SerialChain::from_dh(&rows, DhConvention::Modified),
-        Err(Error::InvalidValue { .. })
+        DhJoint::parse("screw"),
+        Err(Error::UnknownChoice {
+            argument: "kind",
+            ..
+        })
     ));
 }
