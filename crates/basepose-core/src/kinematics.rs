@@ -276,6 +276,43 @@ impl Frame {
     }
 }
 
+/// A fixed transform of the hot path; one with an identity rotation (common: DH link
+/// lengths, URDF offsets without rpy) costs 9 multiplies instead of 36.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Fixed {
+    frame: Frame,
+    translation_only: bool,
+}
+
+impl Fixed {
+    const IDENTITY: Fixed = Fixed {
+        frame: Frame::IDENTITY,
+        translation_only: true,
+    };
+
+    fn from_pose(p: &Pose) -> Self {
+        let frame = Frame::from_pose(p);
+        Fixed {
+            frame,
+            translation_only: frame.r == Frame::IDENTITY.r,
+        }
+    }
+
+    /// `acc · self`.
+    #[inline(always)]
+    fn after(&self, acc: &Frame) -> Frame {
+        if self.translation_only {
+            let t = acc.rotate(&self.frame.t);
+            Frame {
+                r: acc.r,
+                t: [t[0] + acc.t[0], t[1] + acc.t[1], t[2] + acc.t[2]],
+            }
+        } else {
+            acc.mul(&self.frame)
+        }
+    }
+}
+
 /// `(a, b) ← (c·a + s·b, c·b − s·a)`: right-multiplying a rotation by an elementary
 /// rotation mixes two of its columns (x: columns 1, 2; y: 2, 0; z: 0, 1).
 #[inline(always)]
@@ -332,6 +369,27 @@ impl Motion {
             self,
             Motion::SlideX(_) | Motion::SlideY(_) | Motion::SlideZ(_) | Motion::SlideGeneral(_)
         )
+    }
+
+    /// `(sin, cos)` of the signed angle of an axis-aligned revolute joint (else unused).
+    #[inline(always)]
+    fn sincos(&self, q: f64) -> (f64, f64) {
+        match *self {
+            Motion::RotX(sign) | Motion::RotY(sign) | Motion::RotZ(sign) => libm::sincos(sign * q),
+            _ => (0.0, 1.0),
+        }
+    }
+
+    /// [`Motion::apply`] with the `sincos` already computed.
+    #[inline(always)]
+    fn apply_sc(&self, f: &mut Frame, q: f64, (s, c): (f64, f64)) {
+        let [c0, c1, c2] = &mut f.r;
+        match *self {
+            Motion::RotX(_) => mix(c1, c2, c, s),
+            Motion::RotY(_) => mix(c2, c0, c, s),
+            Motion::RotZ(_) => mix(c0, c1, c, s),
+            _ => self.apply(f, q),
+        }
     }
 
     /// `frame ← frame · M(q)`, touching only what the motion changes: one `sincos` and
@@ -393,7 +451,7 @@ enum Step {
 /// A moving joint of the hot path: the fixed transform before it, then its motion.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct HotJoint {
-    before: Frame,
+    before: Fixed,
     motion: Motion,
 }
 
@@ -412,7 +470,7 @@ pub struct SerialChain {
     link_names: Vec<String>,
     steps: Vec<Step>,
     hot: Vec<HotJoint>,
-    tip: Frame,
+    tip: Fixed,
 }
 
 /// A joint on the URDF path as we need it.
@@ -647,7 +705,7 @@ impl SerialChain {
             link_names: vec![base_link.to_string()],
             steps: vec![Step::Link(0)],
             hot: Vec::new(),
-            tip: Frame::IDENTITY,
+            tip: Fixed::IDENTITY,
         }
     }
 
@@ -674,7 +732,7 @@ impl SerialChain {
         self.upper.push(upper);
         self.steps.push(Step::Joint(self.names.len() - 1));
         self.hot.push(HotJoint {
-            before: Frame::IDENTITY,
+            before: Fixed::IDENTITY,
             motion: Motion::new(kind, axis),
         });
     }
@@ -686,13 +744,13 @@ impl SerialChain {
             match step {
                 Step::Fixed(p) => pending = pending * *p,
                 Step::Joint(i) => {
-                    self.hot[*i].before = Frame::from_pose(&pending);
+                    self.hot[*i].before = Fixed::from_pose(&pending);
                     pending = Pose::identity();
                 }
                 Step::Link(_) => {}
             }
         }
-        self.tip = Frame::from_pose(&pending);
+        self.tip = Fixed::from_pose(&pending);
     }
 
     /// Number of moving joints.
@@ -774,17 +832,32 @@ impl SerialChain {
     /// Forward kinematics without any check (`q.len() == dof` is assumed).
     #[inline]
     fn fk_raw(&self, q: &[f64]) -> Pose {
+        const N: usize = 8;
+        if self.hot.len() <= N && !self.hot.is_empty() {
+            // All sincos first: they do not depend on the product, so they pipeline.
+            let mut sc = [(0.0, 1.0); N];
+            for ((slot, h), &qi) in sc.iter_mut().zip(&self.hot).zip(q) {
+                *slot = h.motion.sincos(qi);
+            }
+            let mut acc = self.hot[0].before.frame;
+            self.hot[0].motion.apply_sc(&mut acc, q[0], sc[0]);
+            for ((h, &qi), &sci) in self.hot.iter().zip(q).zip(&sc).skip(1) {
+                acc = h.before.after(&acc);
+                h.motion.apply_sc(&mut acc, qi, sci);
+            }
+            return self.tip.after(&acc).to_pose();
+        }
         let (Some((first, rest)), Some((q0, q_rest))) = (self.hot.split_first(), q.split_first())
         else {
-            return self.tip.to_pose();
+            return self.tip.frame.to_pose();
         };
-        let mut acc = first.before;
+        let mut acc = first.before.frame;
         first.motion.apply(&mut acc, *q0);
         for (h, &qi) in rest.iter().zip(q_rest) {
-            acc = acc.mul(&h.before);
+            acc = h.before.after(&acc);
             h.motion.apply(&mut acc, qi);
         }
-        acc.mul(&self.tip).to_pose()
+        self.tip.after(&acc).to_pose()
     }
 
     /// `base_from_tip` at joint values `q`, with limits checked.
@@ -910,13 +983,13 @@ impl SerialChain {
         let mut axes = Vec::with_capacity(self.dof());
         let mut acc = Frame::IDENTITY;
         for (h, &qi) in self.hot.iter().zip(q) {
-            acc = acc.mul(&h.before);
+            acc = h.before.after(&acc);
             // The motion leaves its axis (through the joint-frame origin) fixed.
             let z = Vector3::from(acc.rotate(&h.motion.axis()));
             axes.push((z, Vector3::from(acc.t)));
             h.motion.apply(&mut acc, qi);
         }
-        let p_tip = acc.mul(&self.tip).to_pose().translation;
+        let p_tip = Vector3::from(self.tip.after(&acc).t);
         let mut j = Matrix6xX::zeros(self.dof());
         for (col, ((z, p), h)) in axes.iter().zip(&self.hot).enumerate() {
             if h.motion.is_prismatic() {

@@ -110,9 +110,15 @@ fn youbot_candle_by_hand() {
 #[test]
 fn dh_chains_match_closed_form_products() {
     let mut rng = SceneRng::new(7);
-    for convention in [DhConvention::Classic, DhConvention::Modified] {
+    // 7 joints take the hot path with the sincos buffer, 11 the general loop.
+    for (convention, n) in [
+        (DhConvention::Classic, 7),
+        (DhConvention::Modified, 7),
+        (DhConvention::Classic, 11),
+        (DhConvention::Modified, 11),
+    ] {
         for _ in 0..20 {
-            let rows: Vec<DhRow> = (0..7)
+            let rows: Vec<DhRow> = (0..n)
                 .map(|i| {
                     let (a, al, d, th) = (
                         rng.range(-0.5, 0.5),
@@ -128,16 +134,16 @@ fn dh_chains_match_closed_form_products() {
                 })
                 .collect();
             let chain = SerialChain::from_dh(&rows, convention).unwrap();
-            assert_eq!(chain.dof(), 7);
+            assert_eq!(chain.dof(), n);
             assert_eq!(chain.joint_kinds()[2], JointKind::Prismatic);
             assert_eq!(chain.joint_kinds()[0], JointKind::Continuous);
             for _ in 0..20 {
-                let q: Vec<f64> = (0..7).map(|_| rng.range(-2.0, 2.0)).collect();
+                let q: Vec<f64> = (0..n).map(|_| rng.range(-2.0, 2.0)).collect();
                 let fk = chain.base_from_tip(&q).unwrap().to_matrix();
                 assert_relative_eq!(fk, dh_product(&rows, convention, &q), epsilon = 1e-12);
                 // Link frame i is the product of the first i rows.
                 let frames = chain.link_frames(&q).unwrap();
-                assert_eq!(frames.len(), 8);
+                assert_eq!(frames.len(), n + 1);
                 for (i, f) in frames.iter().enumerate() {
                     let partial = dh_product(&rows[..i], convention, &q[..i]);
                     assert_relative_eq!(f.to_matrix(), partial, epsilon = 1e-12);
