@@ -11,8 +11,14 @@
 //! (URDF joint origins, fixed joints, DH constants), multiplied out once when the chain is
 //! built, and `M_i` is a rotation about (revolute, continuous) or a translation along
 //! (prismatic) the joint axis, given in the joint frame. So the hot loop costs one rigid
-//! multiply per moving joint plus the joint motion itself; for an axis along ±x, ±y or ±z
-//! the motion is one `sin_cos` and a rotation of two columns (a few multiplies).
+//! multiply per moving joint (9 multiplies when `F_i` is a pure translation) plus the
+//! joint motion itself; for an axis along ±x, ±y or ±z the motion is one `sincos` (musl's,
+//! via the `libm` crate: one argument reduction for both) and a mix of two rotation
+//! columns (12 multiplies). The sincos of all joints are computed before the product:
+//! they do not depend on it, so the processor overlaps them.
+//!
+//! Example robots: [`examples`] (UR5-class and youBot-class arms, URDF files in
+//! `crates/basepose-core/data/robots/`).
 //!
 //! # URDF
 //! A URDF joint moves its child link by `parent_from_child = T(xyz) · R(rpy) · M(q)`, with
@@ -945,8 +951,13 @@ impl SerialChain {
         }
     }
 
-    /// `base_from_tip` for a list of joint vectors (each of length `dof`).
-    pub fn fk_batch_rows<R: AsRef<[f64]> + Sync>(
+    /// `base_from_tip` for a list of joint vectors (each of length `dof`), limits checked.
+    pub fn fk_batch_rows<R: AsRef<[f64]> + Sync>(&self, rows: &[R]) -> Result<Vec<Pose>> {
+        self.fk_batch_rows_with(rows, &FkOptions::default())
+    }
+
+    /// [`SerialChain::fk_batch_rows`] with the given options.
+    pub fn fk_batch_rows_with<R: AsRef<[f64]> + Sync>(
         &self,
         rows: &[R],
         options: &FkOptions,

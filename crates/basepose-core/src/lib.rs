@@ -7,6 +7,12 @@
 //! Conventions: poses are `parent_from_child` ([`Pose`]); `ref_from_camera` is the paper's
 //! ^R H_C (rotation = camera axes in {R}, translation = camera centre in {R}). Pixels
 //! follow OpenCV: the centre of pixel (column c, row r) is at (c, r).
+//!
+//! Modules: [`camera`] (sensor, intrinsics, projection), [`lines`] (the linear
+//! line-plane solver), [`kinematics`] (serial chains from URDF or DH, forward kinematics,
+//! Jacobian; example robots in [`kinematics::examples`], whose URDF files live in
+//! `crates/basepose-core/data/robots/`), [`base`] (the base pose from the camera pose and
+//! the arm, planar correction), [`scene`] (synthetic scenes for tests and demos).
 #![deny(missing_docs)]
 // `!(x > t)` is deliberate across the crate: it rejects NaN together with small values.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::nonminimal_bool)]

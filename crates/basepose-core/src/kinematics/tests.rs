@@ -383,7 +383,7 @@ fn batches_match_single_calls_sequential_and_parallel() {
         let qs: Vec<Vec<f64>> = (0..rows).map(|_| random_q(&mut rng, &chain)).collect();
         let flat: Vec<f64> = qs.iter().flatten().copied().collect();
         let batch = chain.fk_batch(&flat).unwrap();
-        let by_rows = chain.fk_batch_rows(&qs, &FkOptions::default()).unwrap();
+        let by_rows = chain.fk_batch_rows(&qs).unwrap();
         assert_eq!(batch.len(), rows);
         for ((q, a), b) in qs.iter().zip(&batch).zip(&by_rows) {
             let single = chain.base_from_tip(q).unwrap();
@@ -653,7 +653,7 @@ fn batch_errors_name_the_row() {
     );
     let rows = vec![YOUBOT_CANDLE.to_vec(), vec![1.0; 3]];
     assert!(matches!(
-        chain.fk_batch_rows(&rows, &FkOptions::default()),
+        chain.fk_batch_rows_with(&rows, &FkOptions::default()),
         Err(Error::InRow { row: 1, .. })
     ));
 }
@@ -692,4 +692,21 @@ fn dh_errors() {
             ..
         })
     ));
+}
+
+#[test]
+fn huge_finite_angles_stay_finite_and_periodic() {
+    // Unchecked, a revolute angle of any finite size gives a finite pose, and a whole
+    // number of turns changes nothing (beyond rounding of the sum).
+    let chain = ur5().unwrap();
+    let opts = FkOptions::unchecked();
+    let huge = chain.base_from_tip_with(&[1e300; 6], &opts).unwrap();
+    assert!(huge.to_matrix().iter().all(|v| v.is_finite()));
+    let q = [0.3, -1.2, 1.4, -0.6, 1.1, 0.2];
+    let turned: Vec<f64> = q.iter().map(|v| v + 6.0 * std::f64::consts::TAU).collect();
+    assert_pose_eq(
+        &chain.base_from_tip_with(&turned, &opts).unwrap(),
+        &chain.base_from_tip(&q).unwrap(),
+        1e-13,
+    );
 }
