@@ -839,26 +839,26 @@ impl SerialChain {
     #[inline]
     fn fk_raw(&self, q: &[f64]) -> Pose {
         const N: usize = 8;
-        if self.hot.len() <= N && !self.hot.is_empty() {
+        let (Some((first, rest)), Some((&q0, q_rest))) = (self.hot.split_first(), q.split_first())
+        else {
+            return self.tip.frame.to_pose();
+        };
+        if self.hot.len() <= N {
             // All sincos first: they do not depend on the product, so they pipeline.
             let mut sc = [(0.0, 1.0); N];
             for ((slot, h), &qi) in sc.iter_mut().zip(&self.hot).zip(q) {
                 *slot = h.motion.sincos(qi);
             }
-            let mut acc = self.hot[0].before.frame;
-            self.hot[0].motion.apply_sc(&mut acc, q[0], sc[0]);
+            let mut acc = first.before.frame;
+            first.motion.apply_sc(&mut acc, q0, sc[0]);
             for ((h, &qi), &sci) in self.hot.iter().zip(q).zip(&sc).skip(1) {
                 acc = h.before.after(&acc);
                 h.motion.apply_sc(&mut acc, qi, sci);
             }
             return self.tip.after(&acc).to_pose();
         }
-        let (Some((first, rest)), Some((q0, q_rest))) = (self.hot.split_first(), q.split_first())
-        else {
-            return self.tip.frame.to_pose();
-        };
         let mut acc = first.before.frame;
-        first.motion.apply(&mut acc, *q0);
+        first.motion.apply(&mut acc, q0);
         for (h, &qi) in rest.iter().zip(q_rest) {
             acc = h.before.after(&acc);
             h.motion.apply(&mut acc, qi);
