@@ -951,6 +951,64 @@ impl SerialChain {
         }
     }
 
+    /// [`SerialChain::fk_batch_with`] writing each pose as a row-major 4×4 homogeneous
+    /// matrix into `out` (16 values per configuration, a C-contiguous (M, 4, 4) array):
+    /// no intermediate `Vec<Pose>`, for callers that own the output buffer (numpy).
+    pub fn fk_batch_into(
+        &self,
+        q_rows: &[f64],
+        options: &FkOptions,
+        out: &mut [f64],
+    ) -> Result<()> {
+        let dof = self.dof();
+        let rows = q_rows.len().checked_div(dof).unwrap_or(0);
+        // (`is_multiple_of(0)` holds only for 0: a 0-dof chain takes an empty slice.)
+        if !q_rows.len().is_multiple_of(dof) {
+            return Err(Error::BadShape {
+                argument: "joints".into(),
+                expected: format!("(M, {dof})"),
+                got: format!("{} values", q_rows.len()),
+            });
+        }
+        if out.len() != 16 * rows {
+            return Err(Error::BadShape {
+                argument: "out".into(),
+                expected: format!("({rows}, 4, 4)"),
+                got: format!("{} values", out.len()),
+            });
+        }
+        for (row, q) in q_rows.chunks_exact(dof.max(1)).enumerate() {
+            self.check_joints(q, options).map_err(|e| Error::InRow {
+                argument: "joints",
+                row,
+                error: Box::new(e),
+            })?;
+        }
+        let write = |(q, m): (&[f64], &mut [f64])| {
+            let p = self.fk_raw(q);
+            for r in 0..3 {
+                for c in 0..3 {
+                    m[4 * r + c] = p.rotation[(r, c)];
+                }
+                m[4 * r + 3] = p.translation[r];
+            }
+            m[12..16].copy_from_slice(&[0.0, 0.0, 0.0, 1.0]);
+        };
+        if rows >= PARALLEL_MIN_ROWS {
+            q_rows
+                .par_chunks_exact(dof)
+                .zip(out.par_chunks_exact_mut(16))
+                .with_min_len(1024)
+                .for_each(write);
+        } else {
+            q_rows
+                .chunks_exact(dof.max(1))
+                .zip(out.chunks_exact_mut(16))
+                .for_each(write);
+        }
+        Ok(())
+    }
+
     /// `base_from_tip` for a list of joint vectors (each of length `dof`), limits checked.
     pub fn fk_batch_rows<R: AsRef<[f64]> + Sync>(&self, rows: &[R]) -> Result<Vec<Pose>> {
         self.fk_batch_rows_with(rows, &FkOptions::default())

@@ -395,6 +395,37 @@ fn batches_match_single_calls_sequential_and_parallel() {
 }
 
 #[test]
+fn batch_into_a_flat_buffer_writes_row_major_matrices() {
+    let chain = youbot().unwrap();
+    let mut rng = SceneRng::new(10);
+    for rows in [2usize, PARALLEL_MIN_ROWS + 3] {
+        let flat: Vec<f64> = (0..rows).flat_map(|_| random_q(&mut rng, &chain)).collect();
+        let mut out = vec![f64::NAN; 16 * rows];
+        chain
+            .fk_batch_into(&flat, &FkOptions::default(), &mut out)
+            .unwrap();
+        for (q, m) in flat.chunks_exact(5).zip(out.chunks_exact(16)) {
+            let expected = chain.base_from_tip(q).unwrap().to_matrix();
+            for r in 0..4 {
+                for c in 0..4 {
+                    assert_eq!(m[4 * r + c], expected[(r, c)]);
+                }
+            }
+        }
+        let mut short = vec![0.0; 16 * rows - 1];
+        assert!(matches!(
+            chain.fk_batch_into(&flat, &FkOptions::default(), &mut short),
+            Err(Error::BadShape { .. })
+        ));
+    }
+    let mut out = vec![0.0; 16];
+    assert!(matches!(
+        chain.fk_batch_into(&[0.1; 4], &FkOptions::default(), &mut out),
+        Err(Error::BadShape { .. })
+    ));
+}
+
+#[test]
 fn with_base_and_tip_compose() {
     let chain = ur5().unwrap();
     let base =
