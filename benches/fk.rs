@@ -54,6 +54,10 @@ fn bench_fk(c: &mut Criterion) {
     let q_ur5 = random_rows(&ur5, rows, 1);
     let q_youbot = random_rows(&youbot, rows, 2);
     g.bench_function("ur5_100000", |b| b.iter(|| ur5.fk_batch(black_box(&q_ur5))));
+    let mut out = vec![0.0; 16 * rows];
+    g.bench_function("ur5_100000_into_buffer", |b| {
+        b.iter(|| ur5.fk_batch_into(black_box(&q_ur5), &FkOptions::default(), &mut out))
+    });
     g.bench_function("youbot_100000", |b| {
         b.iter(|| youbot.fk_batch(black_box(&q_youbot)))
     });
