@@ -240,6 +240,17 @@ pub enum Error {
         /// The corner positions in pixels, and what is inside.
         detail: String,
     },
+    /// An error in one row of a batch (e.g. one joint configuration of `fk_batch`).
+    #[error("{argument} row {row}: {error}")]
+    InRow {
+        /// Name of the batch argument.
+        argument: &'static str,
+        /// Index of the failing row.
+        row: usize,
+        /// The error of that row.
+        #[source]
+        error: Box<Error>,
+    },
 }
 
 impl Error {
@@ -265,6 +276,7 @@ impl Error {
             Error::UnknownLink { .. } | Error::NotFound { .. } | Error::Clipped { .. } => ErrorKind::NotFound,
             Error::NotBelow { .. } | Error::Parse { .. } => ErrorKind::Config,
             Error::NotConverged { .. } => ErrorKind::Convergence,
+            Error::InRow { error, .. } => error.kind(),
         }
     }
 }

@@ -7,14 +7,24 @@
 //! Conventions: poses are `parent_from_child` ([`Pose`]); `ref_from_camera` is the paper's
 //! ^R H_C (rotation = camera axes in {R}, translation = camera centre in {R}). Pixels
 //! follow OpenCV: the centre of pixel (column c, row r) is at (c, r).
+//!
+//! Modules: [`camera`] (sensor, intrinsics, projection), [`lines`] (the linear
+//! line-plane solver), [`kinematics`] (serial chains from URDF or DH, forward kinematics,
+//! Jacobian; example robots in [`kinematics::examples`], whose URDF files live in
+//! `crates/basepose-core/data/robots/`), [`base`] (the base pose from the camera pose and
+//! the arm, planar correction), [`refine`] (maximum-likelihood estimate, covariance),
+//! [`crlb`] (Cramér-Rao bound), [`render`] and [`hexagon`] (synthetic images and
+//! sub-pixel detection), [`scene`] (synthetic scenes for tests, benches and the demo).
 #![deny(missing_docs)]
 
+pub mod base;
 pub mod camera;
 pub mod crlb;
 pub mod error;
 pub mod gray;
 pub mod hexagon;
 pub mod interop;
+pub mod kinematics;
 pub mod lines;
 pub mod montecarlo;
 pub mod pnp;
@@ -24,6 +34,7 @@ pub mod render;
 pub mod rotation;
 pub mod scene;
 
+pub use base::{locate_base, out_of_plane, planar_correction, planar_pose, pose_from_planar, OutOfPlane};
 pub use camera::{Distortion, Intrinsics, Sensor};
 pub use crlb::{crlb, PrecisionSummary};
 pub use error::{Error, ErrorKind, Result};
@@ -32,6 +43,7 @@ pub use hexagon::{
     detect_hexagon, lines_estimator, match_vertices, DetectOptions, Detection, DetectionReport, LabelFit, Labelling,
     MatchOptions, Roi, SideFit, Subpixel, VertexMatch,
 };
+pub use kinematics::{DhConvention, DhJoint, DhRow, FkOptions, JointKind, SerialChain};
 pub use lines::{solve_lines, CameraEstimate, LineMethod, LineOptions};
 pub use pnp::solve_pose_linear;
 pub use pose::Pose;
