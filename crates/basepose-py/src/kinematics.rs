@@ -50,7 +50,9 @@ impl PySerialChain {
         let conv = DhConvention::parse(convention).py_err()?;
         let mut table = Vec::with_capacity(rows.len());
         for (i, item) in rows.iter().enumerate() {
-            let d = item.cast::<PyDict>().map_err(|_| invalid(&format!("rows[{i}]"), "must be a dict"))?;
+            let d = item
+                .cast::<PyDict>()
+                .map_err(|_| invalid(&format!("rows[{i}]"), "must be a dict"))?;
             for key in d.keys() {
                 let k: String = key.extract()?;
                 if !["a", "alpha", "d", "theta", "kind", "lower", "upper", "name"].contains(&k.as_str()) {
@@ -59,15 +61,17 @@ impl PySerialChain {
             }
             let get = |key: &str| -> PyResult<f64> {
                 match d.get_item(key)? {
-                    Some(v) => v.extract::<f64>().map_err(|_| invalid(&format!("rows[{i}].{key}"), "must be a number")),
+                    Some(v) => v
+                        .extract::<f64>()
+                        .map_err(|_| invalid(&format!("rows[{i}].{key}"), "must be a number")),
                     None => Err(invalid(&format!("rows[{i}]"), format!("missing key {key:?}"))),
                 }
             };
             let opt = |key: &str, default: f64| -> PyResult<f64> {
                 match d.get_item(key)? {
-                    Some(v) if !v.is_none() => {
-                        v.extract::<f64>().map_err(|_| invalid(&format!("rows[{i}].{key}"), "must be a number"))
-                    }
+                    Some(v) if !v.is_none() => v
+                        .extract::<f64>()
+                        .map_err(|_| invalid(&format!("rows[{i}].{key}"), "must be a number")),
                     _ => Ok(default),
                 }
             };
@@ -86,7 +90,9 @@ impl PySerialChain {
             }
             table.push(row);
         }
-        Ok(Self { inner: SerialChain::from_dh(&table, conv).py_err()? })
+        Ok(Self {
+            inner: SerialChain::from_dh(&table, conv).py_err()?,
+        })
     }
 
     /// The number of moving joints.
@@ -118,17 +124,33 @@ impl PySerialChain {
     /// Forward kinematics: base_from_tip (4x4) at joint values `q` (dof,). Values outside
     /// the limits raise InvalidInputError unless `allow_outside_limits=True`.
     #[pyo3(signature = (q, *, allow_outside_limits=false))]
-    fn fk<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, allow_outside_limits: bool) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn fk<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        allow_outside_limits: bool,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let q = vector(q, "q", None)?;
-        let p = self.inner.base_from_tip_with(&q, &fk_options(allow_outside_limits)).py_err()?;
+        let p = self
+            .inner
+            .base_from_tip_with(&q, &fk_options(allow_outside_limits))
+            .py_err()?;
         Ok(to_array(py, &p.to_matrix()))
     }
 
     /// Every link frame base_from_link (n_links, 4, 4) at `q`, base first.
     #[pyo3(signature = (q, *, allow_outside_limits=false))]
-    fn link_frames<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, allow_outside_limits: bool) -> PyResult<Bound<'py, PyArray3<f64>>> {
+    fn link_frames<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        allow_outside_limits: bool,
+    ) -> PyResult<Bound<'py, PyArray3<f64>>> {
         let q = vector(q, "q", None)?;
-        let frames = self.inner.link_frames_with(&q, &fk_options(allow_outside_limits)).py_err()?;
+        let frames = self
+            .inner
+            .link_frames_with(&q, &fk_options(allow_outside_limits))
+            .py_err()?;
         Ok(poses_to_array(&frames).into_pyarray(py))
     }
 
@@ -136,19 +158,36 @@ impl PySerialChain {
     /// parallel without the GIL.
     #[pyo3(signature = (Q, *, allow_outside_limits=false))]
     #[allow(non_snake_case)]
-    fn fk_batch<'py>(&self, py: Python<'py>, Q: &Bound<'py, PyAny>, allow_outside_limits: bool) -> PyResult<Bound<'py, PyArray3<f64>>> {
-        let (_, flat) = matrix(Q, "Q", None, self.inner.dof())?;
+    fn fk_batch<'py>(
+        &self,
+        py: Python<'py>,
+        Q: &Bound<'py, PyAny>,
+        allow_outside_limits: bool,
+    ) -> PyResult<Bound<'py, PyArray3<f64>>> {
+        let (rows, flat) = matrix(Q, "Q", None, self.inner.dof())?;
         let opts = fk_options(allow_outside_limits);
         let chain = &self.inner;
-        let poses = py.detach(|| chain.fk_batch_with(&flat, &opts)).py_err()?;
-        Ok(poses_to_array(&poses).into_pyarray(py))
+        let mut out = Array3::<f64>::zeros((rows, 4, 4));
+        let buf = out
+            .as_slice_mut()
+            .ok_or_else(|| invalid("Q", "internal: output not contiguous"))?;
+        py.detach(|| chain.fk_batch_into(&flat, &opts, buf)).py_err()?;
+        Ok(out.into_pyarray(py))
     }
 
     /// The geometric Jacobian (6, dof) at the tip, rows (angular; linear) in the base frame.
     #[pyo3(signature = (q, *, allow_outside_limits=false))]
-    fn jacobian<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, allow_outside_limits: bool) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        allow_outside_limits: bool,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let q = vector(q, "q", None)?;
-        let j = self.inner.jacobian_with(&q, &fk_options(allow_outside_limits)).py_err()?;
+        let j = self
+            .inner
+            .jacobian_with(&q, &fk_options(allow_outside_limits))
+            .py_err()?;
         Ok(Array2::from_shape_fn((6, j.ncols()), |(r, c)| j[(r, c)]).into_pyarray(py))
     }
 
@@ -196,7 +235,37 @@ fn planar_pose(H: &Bound<'_, PyAny>) -> PyResult<(f64, f64, f64)> {
 /// onto the commanded one, measured * delta = commanded; dyaw in (-pi, pi].
 #[pyfunction]
 fn planar_correction(commanded: &Bound<'_, PyAny>, measured: &Bound<'_, PyAny>) -> PyResult<(f64, f64, f64)> {
-    Ok(base::planar_correction(&pose_arg(commanded, "commanded")?, &pose_arg(measured, "measured")?))
+    Ok(base::planar_correction(
+        &pose_arg(commanded, "commanded")?,
+        &pose_arg(measured, "measured")?,
+    ))
+}
+
+/// A robot shipped with basepose: "youbot" (5-joint arm with gripper on a mobile platform)
+/// or "ur5" (6-joint UR5-class arm from its published DH parameters). Returns a dict with
+/// `urdf` (text), `base_link`, `hand_link`, `camera_link`, `chain` (base to hand) and
+/// `hand_from_camera` (4x4, the wrist camera's hand-eye transform).
+#[pyfunction]
+fn example_robot<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDict>> {
+    use basepose_core::kinematics::examples as ex;
+    let (urdf, base, hand, camera) = match name {
+        "youbot" => (ex::YOUBOT_URDF, ex::YOUBOT_BASE, ex::YOUBOT_HAND, ex::YOUBOT_CAMERA),
+        "ur5" => (ex::UR5_URDF, ex::UR5_BASE, ex::UR5_HAND, ex::UR5_CAMERA),
+        other => return Err(invalid("name", format!("{other:?} is not one of \"youbot\", \"ur5\""))),
+    };
+    let chain = SerialChain::from_urdf_str(urdf, base, hand).py_err()?;
+    let hand_from_camera = SerialChain::from_urdf_str(urdf, hand, camera)
+        .py_err()?
+        .base_from_tip(&[])
+        .py_err()?;
+    let d = PyDict::new(py);
+    d.set_item("urdf", urdf)?;
+    d.set_item("base_link", base)?;
+    d.set_item("hand_link", hand)?;
+    d.set_item("camera_link", camera)?;
+    d.set_item("chain", Py::new(py, PySerialChain { inner: chain })?)?;
+    d.set_item("hand_from_camera", to_array(py, &hand_from_camera.to_matrix()))?;
+    Ok(d)
 }
 
 /// Registers the classes and functions on the module.
@@ -205,5 +274,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(locate_base, m)?)?;
     m.add_function(wrap_pyfunction!(planar_pose, m)?)?;
     m.add_function(wrap_pyfunction!(planar_correction, m)?)?;
+    m.add_function(wrap_pyfunction!(example_robot, m)?)?;
     Ok(())
 }

@@ -6,6 +6,7 @@ mod camera;
 mod convert;
 mod errors;
 mod interop;
+mod kinematics;
 mod lines;
 mod refine;
 mod rotation;
@@ -21,6 +22,7 @@ fn _basepose(m: &Bound<'_, PyModule>) -> PyResult<()> {
     lines::register(m)?;
     refine::register(m)?;
     interop::register(m)?;
+    kinematics::register(m)?;
     rotation::register(m)?;
     Ok(())
 }
