@@ -5,6 +5,7 @@
 mod camera;
 mod convert;
 mod errors;
+mod image;
 mod interop;
 mod kinematics;
 mod lines;
@@ -21,6 +22,7 @@ fn _basepose(m: &Bound<'_, PyModule>) -> PyResult<()> {
     camera::register(m)?;
     lines::register(m)?;
     refine::register(m)?;
+    image::register(m)?;
     interop::register(m)?;
     kinematics::register(m)?;
     rotation::register(m)?;

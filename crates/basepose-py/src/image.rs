@@ -1,0 +1,259 @@
+//! Bindings of `basepose_core::render`, `basepose_core::hexagon` and `basepose_core::gray`:
+//! synthetic images of the target and sub-pixel hexagon detection. Images are (H, W)
+//! uint8 numpy arrays; other integer or float dtypes are rejected with the argument named
+//! (convert with `np.clip(a, 0, 255).astype(np.uint8)`).
+
+use basepose_core::gray::{decode_image, GrayImage};
+use basepose_core::hexagon::{self, DetectOptions, Detection, Roi, Subpixel};
+use basepose_core::render::{self, Antialias, Polarity, RenderOptions};
+use basepose_core::Intrinsics;
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::camera::{distortion_arg, PySensor};
+use crate::convert::{finite, points2_to_array, points3, pose as pose_arg};
+use crate::errors::{invalid, to_py, IntoPy};
+
+/// Reads an (H, W) uint8 image (any strides).
+pub fn image_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<GrayImage> {
+    let arr: PyReadonlyArray2<'_, u8> = obj.extract().map_err(|_| {
+        let shape = obj
+            .getattr("shape")
+            .map(|s| s.to_string())
+            .unwrap_or_else(|_| "?".into());
+        let dtype = obj
+            .getattr("dtype")
+            .map(|s| s.to_string())
+            .unwrap_or_else(|_| type_name(obj));
+        invalid(
+            name,
+            format!("must be a 2-D uint8 array (H, W), got shape {shape} and dtype {dtype}"),
+        )
+    })?;
+    let shape = arr.shape();
+    let (h, w) = (shape[0], shape[1]);
+    let (hu, wu) = (u32::try_from(h), u32::try_from(w));
+    let (Ok(hu), Ok(wu)) = (hu, wu) else {
+        return Err(invalid(name, format!("image of {h}x{w} pixels is too large")));
+    };
+    let data: Vec<u8> = arr.as_array().iter().copied().collect();
+    GrayImage::new(wu, hu, data).py_err()
+}
+
+fn type_name(obj: &Bound<'_, PyAny>) -> String {
+    obj.get_type()
+        .name()
+        .map(|n| n.to_string())
+        .unwrap_or_else(|_| "?".into())
+}
+
+fn image_to_array<'py>(py: Python<'py>, img: &GrayImage) -> PyResult<Bound<'py, PyArray2<u8>>> {
+    let a = Array2::from_shape_vec((img.height as usize, img.width as usize), img.data.clone())
+        .map_err(|e| invalid("image", e.to_string()))?;
+    Ok(a.into_pyarray(py))
+}
+
+/// A synthetic 8-bit image (H, W) of the target polygon (the projected outline of
+/// `object_points`, in cyclic order, filled) seen from `pose` (ref_from_camera), with
+/// exact-area anti-aliasing (`supersample=0`) or k x k supersampling, optional blur,
+/// Gaussian noise (grey levels), polarity ("bright" target or "dark" target) and clutter.
+#[pyfunction]
+#[pyo3(signature = (object_points, sensor, focal_mm, scale, pose, *, supersample=8, noise_sigma=0.0,
+    background=30.0, foreground=220.0, seed=0, blur_sigma=0.0, polarity="bright", clutter=0, distortion=None))]
+#[allow(clippy::too_many_arguments)]
+fn render_target<'py>(
+    py: Python<'py>,
+    object_points: &Bound<'py, PyAny>,
+    sensor: &PySensor,
+    focal_mm: f64,
+    scale: f64,
+    pose: &Bound<'py, PyAny>,
+    supersample: u32,
+    noise_sigma: f64,
+    background: f64,
+    foreground: f64,
+    seed: u64,
+    blur_sigma: f64,
+    polarity: &str,
+    clutter: usize,
+    distortion: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyArray2<u8>>> {
+    finite(&[
+        ("noise_sigma", noise_sigma),
+        ("background", background),
+        ("foreground", foreground),
+        ("blur_sigma", blur_sigma),
+    ])?;
+    let pts = points3(object_points, "object_points")?;
+    let p = pose_arg(pose, "pose")?;
+    let intr = Intrinsics::new(focal_mm, scale)
+        .py_err()?
+        .with_distortion(distortion_arg(distortion)?);
+    let polarity: Polarity = polarity.parse().py_err()?;
+    if polarity == Polarity::Auto {
+        return Err(invalid("polarity", "rendering needs \"bright\" or \"dark\""));
+    }
+    let antialias = if supersample == 0 {
+        Antialias::Exact
+    } else {
+        Antialias::Supersample(supersample)
+    };
+    let opts = RenderOptions {
+        antialias,
+        noise_sigma,
+        blur_sigma,
+        background,
+        foreground,
+        polarity,
+        clutter,
+        seed,
+        ..RenderOptions::default()
+    };
+    let s = sensor.inner;
+    let img = py
+        .detach(|| render::render_target(&pts, &s, &intr, &p, &opts))
+        .py_err()?;
+    image_to_array(py, &img)
+}
+
+fn detect_options(polarity: &str, roi: Option<(u32, u32, u32, u32)>, subpixel: &str) -> PyResult<DetectOptions> {
+    let polarity: Polarity = polarity.parse().py_err()?;
+    let subpixel = match subpixel {
+        "edge-model" => Subpixel::EdgeModel,
+        "gradient-lines" => Subpixel::GradientLines,
+        "none" => Subpixel::None,
+        other => {
+            return Err(invalid(
+                "subpixel",
+                format!("{other:?} is not one of \"edge-model\", \"gradient-lines\", \"none\""),
+            ))
+        }
+    };
+    let roi = roi.map(|(x, y, width, height)| Roi { x, y, width, height });
+    Ok(DetectOptions {
+        polarity,
+        roi,
+        subpixel,
+        ..DetectOptions::default()
+    })
+}
+
+fn report_dict<'py>(py: Python<'py>, d: &Detection) -> PyResult<Bound<'py, PyDict>> {
+    let r = &d.report;
+    let out = PyDict::new(py);
+    out.set_item("score", r.score)?;
+    out.set_item("contrast", r.contrast)?;
+    out.set_item("threshold", r.threshold)?;
+    out.set_item("polarity", r.polarity.name())?;
+    out.set_item("candidates", r.candidates)?;
+    out.set_item("hexagons", r.hexagons)?;
+    out.set_item("area_px", r.area_px)?;
+    out.set_item(
+        "side_residual_rms",
+        r.sides.iter().map(|s| s.residual_rms).collect::<Vec<_>>(),
+    )?;
+    out.set_item(
+        "side_blur_sigma",
+        r.sides.iter().map(|s| s.blur_sigma).collect::<Vec<_>>(),
+    )?;
+    out.set_item("coarse_vertices", points2_to_array(py, &r.coarse_vertices))?;
+    Ok(out)
+}
+
+/// Sub-pixel vertices (6, 2) of the hexagon in an (H, W) uint8 image, in cyclic order
+/// (counter-clockwise on screen, starting at the topmost corner). `polarity`: "auto",
+/// "bright" or "dark" target; `roi`: (x, y, width, height); `subpixel`: "edge-model"
+/// (default), "gradient-lines" or "none". With `return_report=True` returns
+/// (vertices, report dict). Raises NotFoundError when there is no hexagon or it is clipped
+/// by the image border.
+#[pyfunction]
+#[pyo3(signature = (image, *, polarity="auto", roi=None, subpixel="edge-model", return_report=false))]
+fn detect_hexagon<'py>(
+    py: Python<'py>,
+    image: &Bound<'py, PyAny>,
+    polarity: &str,
+    roi: Option<(u32, u32, u32, u32)>,
+    subpixel: &str,
+    return_report: bool,
+) -> PyResult<Py<PyAny>> {
+    let img = image_arg(image, "image")?;
+    let opts = detect_options(polarity, roi, subpixel)?;
+    let det = py.detach(|| hexagon::detect_hexagon(&img, &opts)).py_err()?;
+    let v = points2_to_array(py, &det.vertices);
+    if return_report {
+        Ok((v, report_dict(py, &det)?).into_pyobject(py)?.into_any().unbind())
+    } else {
+        Ok(v.into_any().unbind())
+    }
+}
+
+/// `detect_hexagon` on a list of images in parallel without the GIL. Returns a list with,
+/// per image, the (6, 2) vertices or the BaseposeError instance that image raised.
+#[pyfunction]
+#[pyo3(signature = (images, *, polarity="auto", roi=None, subpixel="edge-model"))]
+fn detect_hexagon_batch<'py>(
+    py: Python<'py>,
+    images: Vec<Bound<'py, PyAny>>,
+    polarity: &str,
+    roi: Option<(u32, u32, u32, u32)>,
+    subpixel: &str,
+) -> PyResult<Vec<Py<PyAny>>> {
+    let opts = detect_options(polarity, roi, subpixel)?;
+    let imgs: Vec<GrayImage> = images
+        .iter()
+        .enumerate()
+        .map(|(i, im)| image_arg(im, &format!("images[{i}]")))
+        .collect::<PyResult<_>>()?;
+    let results = py.detach(|| {
+        let threads = std::thread::available_parallelism()
+            .map_or(1, |n| n.get())
+            .min(imgs.len().max(1));
+        let chunk = imgs.len().div_ceil(threads).max(1);
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = imgs
+                .chunks(chunk)
+                .map(|part| {
+                    let o = &opts;
+                    scope.spawn(move || part.iter().map(|im| hexagon::detect_hexagon(im, o)).collect::<Vec<_>>())
+                })
+                .collect();
+            handles
+                .into_iter()
+                .flat_map(|h| {
+                    h.join().unwrap_or_else(|_| {
+                        vec![Err(basepose_core::Error::Degenerate {
+                            what: "detect_hexagon_batch",
+                            reason: "a worker thread failed".into(),
+                        })]
+                    })
+                })
+                .collect::<Vec<_>>()
+        })
+    });
+    results
+        .into_iter()
+        .map(|r| match r {
+            Ok(d) => Ok(points2_to_array(py, &d.vertices).into_any().unbind()),
+            Err(e) => Ok(to_py(e).into_value(py).into_any()),
+        })
+        .collect()
+}
+
+/// Decodes image file bytes (PNG, JPEG, PNM, TIFF, BMP) to an (H, W) uint8 gray image;
+/// colour and 16-bit images are converted.
+#[pyfunction]
+fn decode_image_bytes<'py>(py: Python<'py>, data: &[u8]) -> PyResult<Bound<'py, PyArray2<u8>>> {
+    let img = decode_image(data).py_err()?;
+    image_to_array(py, &img)
+}
+
+/// Registers the functions on the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(render_target, m)?)?;
+    m.add_function(wrap_pyfunction!(detect_hexagon, m)?)?;
+    m.add_function(wrap_pyfunction!(detect_hexagon_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(decode_image_bytes, m)?)?;
+    Ok(())
+}
