@@ -185,3 +185,37 @@ def locate_base(camera_pose: _ArrayLike, base_to_hand: _ArrayLike, hand_to_camer
 def planar_pose(H: _ArrayLike) -> Tuple[float, float, float]: ...
 def planar_correction(commanded: _ArrayLike, measured: _ArrayLike) -> Tuple[float, float, float]: ...
 def example_robot(name: str) -> Dict[str, Any]: ...
+
+def render_target(
+    object_points: _ArrayLike,
+    sensor: Sensor,
+    focal_mm: float,
+    scale: float,
+    pose: _ArrayLike,
+    *,
+    supersample: int = 8,
+    noise_sigma: float = 0.0,
+    background: float = 30.0,
+    foreground: float = 220.0,
+    seed: int = 0,
+    blur_sigma: float = 0.0,
+    polarity: str = "bright",
+    clutter: int = 0,
+    distortion: Optional[_ArrayLike] = None,
+) -> npt.NDArray[np.uint8]: ...
+def detect_hexagon(
+    image: npt.NDArray[np.uint8],
+    *,
+    polarity: str = "auto",
+    roi: Optional[Tuple[int, int, int, int]] = None,
+    subpixel: str = "edge-model",
+    return_report: bool = False,
+) -> Any: ...
+def detect_hexagon_batch(
+    images: Sequence[npt.NDArray[np.uint8]],
+    *,
+    polarity: str = "auto",
+    roi: Optional[Tuple[int, int, int, int]] = None,
+    subpixel: str = "edge-model",
+) -> List[Union[_FloatArray, BaseposeError]]: ...
+def decode_image_bytes(data: bytes) -> npt.NDArray[np.uint8]: ...
