@@ -26,6 +26,7 @@ pub mod hexagon;
 pub mod interop;
 pub mod kinematics;
 pub mod lines;
+pub mod locate;
 pub mod montecarlo;
 pub mod pnp;
 pub mod pose;

@@ -167,9 +167,18 @@ pub fn exp_so3(v: &Vector3<f64>) -> Matrix3<f64> {
 }
 
 /// The logarithm map: the rotation vector `v` (angle in [0, π]) with `exp_so3(v) = r`.
+///
+/// Goes through the unit quaternion, `θ = 2 atan2(|q_v|, q_w)`, which keeps full relative
+/// precision for small angles (an `acos` of the trace does not).
 pub fn log_so3(r: &Matrix3<f64>) -> Vector3<f64> {
-    let rot = Rotation3::from_matrix_unchecked(*r);
-    rot.scaled_axis()
+    let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*r)).into_inner();
+    let (v, w) = if q.w < 0.0 { (-q.imag(), -q.w) } else { (q.imag(), q.w) };
+    let n = v.norm();
+    if n < 1e-300 {
+        return Vector3::zeros();
+    }
+    let theta = 2.0 * n.atan2(w);
+    v * (theta / n)
 }
 
 /// The angle of a rotation in radians, in [0, π].

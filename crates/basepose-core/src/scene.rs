@@ -402,3 +402,166 @@ mod tests {
         assert!((m - 0.5).abs() < 0.02);
     }
 }
+
+/// A mobile manipulator looking at a target: the truth behind the demo and the
+/// end-to-end tests. The camera pose is what the arm really produces:
+/// `ref_from_camera = ref_from_base · base_from_hand(q) · hand_from_camera`.
+#[derive(Debug, Clone)]
+pub struct ArmScene {
+    /// The camera view (intrinsics, the composed camera pose, target points, pixels).
+    pub view: Scene,
+    /// The arm (base link to hand link).
+    pub chain: crate::kinematics::SerialChain,
+    /// The hand-eye transform.
+    pub hand_from_camera: Pose,
+    /// The joint values.
+    pub joints: Vec<f64>,
+    /// The true base pose (planar: on the floor, level).
+    pub ref_from_base: Pose,
+    /// How far the reached camera pose is from the one asked for: (rotation rad, metres).
+    pub reach_error: (f64, f64),
+}
+
+impl ArmScene {
+    /// Finds joints (within limits) and a planar base pose `(x, y, yaw)` on the floor
+    /// `z = floor_height` that put the camera at `ref_from_camera_wanted`, by damped least
+    /// squares on the 6-D pose error from several starts (a small inverse-kinematics
+    /// search for scene construction). The scene is built from the pose actually reached,
+    /// so it is exact even when the wanted pose is out of reach (see `reach_error`).
+    pub fn reach(
+        chain: crate::kinematics::SerialChain,
+        hand_from_camera: Pose,
+        floor_height: f64,
+        ref_from_camera_wanted: &Pose,
+        sensor: Sensor,
+        intrinsics: Intrinsics,
+        points: Vec<Vector3<f64>>,
+    ) -> Result<Self> {
+        let dof = chain.dof();
+        let n = dof + 3;
+        let (lo, hi): (Vec<f64>, Vec<f64>) = (chain.lower().to_vec(), chain.upper().to_vec());
+        // The search stays inside the joint limits (±π for unlimited joints).
+        let bound = |k: usize| {
+            let a = if lo[k].is_finite() {
+                lo[k]
+            } else {
+                -std::f64::consts::PI
+            };
+            let b = if hi[k].is_finite() { hi[k] } else { std::f64::consts::PI };
+            (a, b)
+        };
+        let clampq = |u: &mut [f64]| {
+            for k in 0..dof {
+                let (a, b) = bound(k);
+                u[3 + k] = u[3 + k].clamp(a, b);
+            }
+        };
+        let camera_of = |u: &[f64]| -> Result<Pose> {
+            let base = crate::base::pose_from_planar(u[0], u[1], u[2]);
+            let base = Pose::new(base.rotation, base.translation + Vector3::new(0.0, 0.0, floor_height));
+            Ok(base * chain.base_from_tip(&u[3..])? * hand_from_camera)
+        };
+        let residual = |u: &[f64]| -> Result<nalgebra::DVector<f64>> {
+            let c = camera_of(u)?;
+            let dr = crate::rotation::log_so3(&(c.rotation * ref_from_camera_wanted.rotation.transpose()));
+            let dt = c.translation - ref_from_camera_wanted.translation;
+            Ok(nalgebra::DVector::from_vec(vec![dr.x, dr.y, dr.z, dt.x, dt.y, dt.z]))
+        };
+        let mut rng = SceneRng::new(17);
+        let mut best: Option<(f64, Vec<f64>)> = None;
+        for start in 0..64 {
+            let mut u = vec![0.0; n];
+            // The base behind the camera, facing the target; joints mid-range or random.
+            let c = ref_from_camera_wanted.translation;
+            let yaw = c.y.atan2(c.x) + std::f64::consts::PI + rng.range(-0.8, 0.8);
+            u[0] = c.x - 0.3 * yaw.cos();
+            u[1] = c.y - 0.3 * yaw.sin();
+            u[2] = yaw;
+            for k in 0..dof {
+                let (a, b) = bound(k);
+                u[3 + k] = if start == 0 { 0.5 * (a + b) } else { rng.range(a, b) };
+            }
+            clampq(&mut u);
+            let mut lambda = 1e-3;
+            let Ok(mut r) = residual(&u) else { continue };
+            for _ in 0..200 {
+                let mut jac = nalgebra::DMatrix::<f64>::zeros(6, n);
+                for k in 0..n {
+                    let (mut a, mut b) = (u.clone(), u.clone());
+                    a[k] += 1e-7;
+                    b[k] -= 1e-7;
+                    let (Ok(ra), Ok(rb)) = (residual(&a), residual(&b)) else {
+                        break;
+                    };
+                    jac.set_column(k, &((ra - rb) / 2e-7));
+                }
+                let jtj = jac.transpose() * &jac + nalgebra::DMatrix::<f64>::identity(n, n) * lambda;
+                let Some(step) = jtj.cholesky().map(|c| c.solve(&(jac.transpose() * &r))) else {
+                    break;
+                };
+                let mut cand: Vec<f64> = u.iter().zip(step.iter()).map(|(a, s)| a - s).collect();
+                clampq(&mut cand);
+                match residual(&cand) {
+                    Ok(rc) if rc.norm() < r.norm() => {
+                        u = cand;
+                        r = rc;
+                        lambda = (lambda * 0.3).max(1e-12);
+                    }
+                    _ => lambda *= 10.0,
+                }
+                if r.norm() < 1e-13 || lambda > 1e8 {
+                    break;
+                }
+            }
+            let cost = r.norm();
+            if best.as_ref().is_none_or(|(b, _)| cost < *b) {
+                best = Some((cost, u));
+            }
+            if cost < 1e-12 {
+                break;
+            }
+        }
+        let Some((_, u)) = best else {
+            return Err(crate::error::Error::NotConverged {
+                what: "arm scene",
+                reason: "no start was reachable".into(),
+            });
+        };
+        let ref_from_camera = camera_of(&u)?;
+        let r = residual(&u)?;
+        let base = crate::base::pose_from_planar(u[0], u[1], u[2]);
+        let ref_from_base = Pose::new(base.rotation, base.translation + Vector3::new(0.0, 0.0, floor_height));
+        let view = Scene::new(sensor, intrinsics, ref_from_camera, points)?;
+        Ok(Self {
+            view,
+            chain,
+            hand_from_camera,
+            joints: u[3..].to_vec(),
+            ref_from_base,
+            reach_error: (
+                Vector3::new(r[0], r[1], r[2]).norm(),
+                Vector3::new(r[3], r[4], r[5]).norm(),
+            ),
+        })
+    }
+
+    /// The paper's 150° view (SPEC §5, converted to metres) reached by the youBot-class
+    /// example arm on its platform: the demo's scene.
+    pub fn paper_150_youbot() -> Result<Self> {
+        use crate::kinematics::examples;
+        let chain = examples::youbot()?;
+        let hand_from_camera = examples::youbot_hand_from_camera()?;
+        let (angle, c) = PAPER_VIEWS[1];
+        let wanted = paper_pose(angle, [c[0] / 100.0, c[1] / 100.0, c[2] / 100.0]);
+        let points: Vec<Vector3<f64>> = paper_bolt().iter().map(|p| p / 100.0).collect();
+        Self::reach(
+            chain,
+            hand_from_camera,
+            0.0,
+            &wanted,
+            Sensor::paper(),
+            Intrinsics::new(PAPER_FOCAL_MM, 1.0)?,
+            points,
+        )
+    }
+}

@@ -1,0 +1,301 @@
+//! The whole job of SPEC §1: from one image and the joint values to the base pose, its
+//! covariance and the planar correction.
+//!
+//! `image → detect_hexagon → match_vertices (labelling by the refined reprojection error)
+//! → estimate_camera → ref_from_camera`, then
+//! `ref_from_base = ref_from_camera · (base_from_hand(q) · hand_from_camera)⁻¹`.
+//!
+//! Covariance: the camera's pose block (δθ, T) maps to the base through the fixed
+//! `camera_from_base`: with `R_b = exp([δθ]×) R̂_b` and `t_b = R_c t_cb + T`,
+//! `δθ_b = δθ` and `δt_b = δT − [t_b − T]× δθ`, i.e. `J = [[I, 0], [−[t_b − T]×, I]]` and
+//! `Σ_b = J Σ_c Jᵀ` (order: rotation then translation, as the camera's). Joint-encoder and
+//! hand-eye uncertainty are not included (the multi-view issue adds them).
+
+use nalgebra::{Matrix3, SMatrix, Vector2, Vector3};
+
+use crate::base::{out_of_plane, planar_correction, planar_pose, OutOfPlane};
+use crate::camera::{Intrinsics, Sensor};
+use crate::error::{Error, Result};
+use crate::gray::GrayImage;
+use crate::hexagon::{detect_hexagon, match_vertices, DetectOptions, Detection, LabelFit, MatchOptions, VertexMatch};
+use crate::kinematics::SerialChain;
+use crate::lines::CameraEstimate;
+use crate::pose::Pose;
+use crate::refine::{estimate_camera, EstimateOptions};
+use crate::rotation::skew;
+
+/// Everything the locator needs, in one length unit (metres when a URDF chain is used).
+#[derive(Debug, Clone)]
+pub struct Locator {
+    /// The pixel grid.
+    pub sensor: Sensor,
+    /// Known intrinsics (pose-only estimate) or `None` to estimate f and S per image.
+    pub intrinsics: Option<Intrinsics>,
+    /// Target feature points in {R}, in cyclic order around the outline.
+    pub target_points: Vec<Vector3<f64>>,
+    /// The arm from the base link to the hand link.
+    pub chain: SerialChain,
+    /// The hand-eye transform.
+    pub hand_from_camera: Pose,
+    /// The commanded base pose: the reference of the planar correction, and the pose
+    /// prior that settles the labelling of a symmetric target.
+    pub commanded_ref_from_base: Option<Pose>,
+    /// Pixel noise σ for the covariance (`None`: estimated from the residual).
+    pub sigma_px: Option<f64>,
+    /// Height of the floor in {R} (for the out-of-plane check).
+    pub floor_height: f64,
+    /// Detection options.
+    pub detect: DetectOptions,
+}
+
+/// The result of [`Locator::locate`].
+#[derive(Debug, Clone)]
+pub struct Location {
+    /// The base pose `ref_from_base`.
+    pub ref_from_base: Pose,
+    /// Its 6×6 covariance over (δθ, t) (left rotation increment, then translation).
+    pub base_covariance: SMatrix<f64, 6, 6>,
+    /// The camera estimate.
+    pub camera: CameraEstimate,
+    /// The detected vertices in model order.
+    pub vertices: Vec<Vector2<f64>>,
+    /// The planar base pose (x, y, yaw).
+    pub planar: (f64, f64, f64),
+    /// Standard deviations of (x, y, yaw).
+    pub planar_std: (f64, f64, f64),
+    /// The planar correction against the commanded pose (see [`planar_correction`]).
+    pub correction: Option<(f64, f64, f64)>,
+    /// The out-of-plane health check.
+    pub out_of_plane: OutOfPlane,
+    /// The detection (when located from an image).
+    pub detection: Option<Detection>,
+    /// The labelling (when located from an image).
+    pub labelling: Option<VertexMatch>,
+}
+
+impl Locator {
+    fn estimate_options(&self) -> EstimateOptions {
+        EstimateOptions {
+            focal_mm: self.intrinsics.map(|i| i.focal_mm),
+            scale: self.intrinsics.map(|i| i.scale),
+            distortion: match self.intrinsics {
+                Some(i) if !i.distortion.is_zero() => crate::refine::DistortionMode::Given(i.distortion),
+                _ => crate::refine::DistortionMode::None,
+            },
+            sigma_px: self.sigma_px,
+            ..EstimateOptions::default()
+        }
+    }
+
+    /// `base_from_hand · hand_from_camera` at `joints`.
+    fn base_from_camera(&self, joints: &[f64]) -> Result<Pose> {
+        Ok(self.chain.base_from_tip(joints)? * self.hand_from_camera)
+    }
+
+    /// Locates the base from pixels already in model order.
+    pub fn locate_pixels(&self, pixels: &[Vector2<f64>], joints: &[f64]) -> Result<Location> {
+        let base_from_camera = self.base_from_camera(joints)?;
+        let camera = estimate_camera(&self.target_points, pixels, &self.sensor, &self.estimate_options())?;
+        self.finish(camera, base_from_camera, pixels.to_vec(), None, None)
+    }
+
+    /// Locates the base from an image: detection, labelling, estimation, kinematics.
+    pub fn locate(&self, image: &GrayImage, joints: &[f64]) -> Result<Location> {
+        let base_from_camera = self.base_from_camera(joints)?;
+        let detection = detect_hexagon(image, &self.detect)?;
+        let opts = self.estimate_options();
+        let estimator = |points: &[Vector3<f64>], pixels: &[Vector2<f64>]| -> Result<LabelFit> {
+            let e = estimate_camera(points, pixels, &self.sensor, &opts)?;
+            Ok(LabelFit {
+                rms_px: e.rms_px,
+                ref_from_camera: e.ref_from_camera,
+            })
+        };
+        let prior = self.commanded_ref_from_base.map(|b| b * base_from_camera);
+        let match_opts = MatchOptions {
+            prior_ref_from_camera: prior,
+            ..MatchOptions::default()
+        };
+        let labelling = match_vertices(&self.target_points, &detection.vertices, estimator, &match_opts)?;
+        let camera = estimate_camera(&self.target_points, &labelling.pixels, &self.sensor, &opts)?;
+        let pixels = labelling.pixels.clone();
+        self.finish(camera, base_from_camera, pixels, Some(detection), Some(labelling))
+    }
+
+    fn finish(
+        &self,
+        camera: CameraEstimate,
+        base_from_camera: Pose,
+        vertices: Vec<Vector2<f64>>,
+        detection: Option<Detection>,
+        labelling: Option<VertexMatch>,
+    ) -> Result<Location> {
+        // locate_base with base_from_hand · hand_from_camera already composed.
+        let ref_from_base = camera.ref_from_camera * base_from_camera.inverse();
+        let cov_c = camera.pose_covariance().ok_or(Error::Degenerate {
+            what: "base covariance",
+            reason: "the camera estimate has no covariance (2N equals the parameter count and no sigma_px was given)"
+                .into(),
+        })?;
+        let j = camera_to_base_jacobian(&camera.ref_from_camera, &ref_from_base);
+        let base_covariance = j * cov_c * j.transpose();
+        let planar = planar_pose(&ref_from_base);
+        let sd = |i: usize| base_covariance[(i, i)].max(0.0).sqrt();
+        // For a level base the yaw increment is the z component of the left increment.
+        let planar_std = (sd(3), sd(4), sd(2));
+        let correction = self
+            .commanded_ref_from_base
+            .map(|c| planar_correction(&c, &ref_from_base));
+        let out_of_plane = out_of_plane(&ref_from_base, self.floor_height);
+        if !ref_from_base
+            .translation
+            .iter()
+            .chain(base_covariance.iter())
+            .all(|v| v.is_finite())
+        {
+            return Err(Error::Degenerate {
+                what: "base pose",
+                reason: "a non-finite value came out".into(),
+            });
+        }
+        Ok(Location {
+            ref_from_base,
+            base_covariance,
+            camera,
+            vertices,
+            planar,
+            planar_std,
+            correction,
+            out_of_plane,
+            detection,
+            labelling,
+        })
+    }
+}
+
+/// The lever-arm Jacobian of [`Locator`]'s covariance propagation, exposed for tests and
+/// the multi-view code: maps (δθ, δT) of `ref_from_camera` to (δθ, δt) of `ref_from_base`.
+pub fn camera_to_base_jacobian(ref_from_camera: &Pose, ref_from_base: &Pose) -> SMatrix<f64, 6, 6> {
+    let lever = ref_from_base.translation - ref_from_camera.translation;
+    let mut j = SMatrix::<f64, 6, 6>::identity();
+    let s: Matrix3<f64> = -skew(&lever);
+    j.fixed_view_mut::<3, 3>(3, 0).copy_from(&s);
+    j
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::{render_target, Antialias, RenderOptions};
+    use crate::scene::{ArmScene, SceneRng};
+
+    fn locator(scene: &ArmScene, known: bool) -> Locator {
+        Locator {
+            sensor: scene.view.sensor,
+            intrinsics: known.then_some(scene.view.intrinsics),
+            target_points: scene.view.points.clone(),
+            chain: scene.chain.clone(),
+            hand_from_camera: scene.hand_from_camera,
+            commanded_ref_from_base: Some(scene.ref_from_base),
+            sigma_px: None,
+            floor_height: 0.0,
+            detect: DetectOptions::default(),
+        }
+    }
+
+    #[test]
+    fn demo_scene_reaches_the_paper_view() {
+        let s = ArmScene::paper_150_youbot().unwrap();
+        println!(
+            "reach error {:?}, joints {:?}, base {:?}",
+            s.reach_error,
+            s.joints,
+            planar_pose(&s.ref_from_base)
+        );
+        assert!(s.reach_error.0 < 1e-6 && s.reach_error.1 < 1e-6, "{:?}", s.reach_error);
+        assert!(s.view.pixels.iter().all(|p| s.view.sensor.contains(p)));
+    }
+
+    #[test]
+    fn locate_from_exact_pixels_recovers_the_base() {
+        let s = ArmScene::paper_150_youbot().unwrap();
+        for known in [true, false] {
+            let mut loc = locator(&s, known);
+            loc.sigma_px = Some(0.05);
+            let l = loc.locate_pixels(&s.view.pixels, &s.joints).unwrap();
+            assert!((l.ref_from_base.translation - s.ref_from_base.translation).norm() < 1e-9);
+            assert!((l.ref_from_base.rotation - s.ref_from_base.rotation).norm() < 1e-9);
+            let (dx, dy, dyaw) = l.correction.unwrap();
+            assert!(dx.abs() < 1e-9 && dy.abs() < 1e-9 && dyaw.abs() < 1e-9);
+            assert!(l.out_of_plane.dz.abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn locate_from_an_image_is_within_its_covariance() {
+        let s = ArmScene::paper_150_youbot().unwrap();
+        let opts = RenderOptions {
+            antialias: Antialias::Exact,
+            noise_sigma: 2.0,
+            seed: 5,
+            ..RenderOptions::default()
+        };
+        let img = render_target(
+            &s.view.points,
+            &s.view.sensor,
+            &s.view.intrinsics,
+            &s.view.ref_from_camera,
+            &opts,
+        )
+        .unwrap();
+        let mut loc = locator(&s, true);
+        loc.sigma_px = Some(0.02);
+        let l = loc.locate(&img, &s.joints).unwrap();
+        let err = l.ref_from_base.translation - s.ref_from_base.translation;
+        let (sx, sy, _) = l.planar_std;
+        assert!(
+            err.x.abs() < 5.0 * sx && err.y.abs() < 5.0 * sy,
+            "err {err:?} std {:?}",
+            l.planar_std
+        );
+        assert!(err.norm() < 2e-3, "{err:?}");
+        assert_eq!(l.vertices.len(), 6);
+    }
+
+    #[test]
+    fn covariance_propagation_matches_finite_differences() {
+        // J maps camera increments to base increments: check against the composition.
+        let s = ArmScene::paper_150_youbot().unwrap();
+        let base_from_camera = s.ref_from_base.inverse() * s.view.ref_from_camera;
+        let j = camera_to_base_jacobian(&s.view.ref_from_camera, &s.ref_from_base);
+        let mut rng = SceneRng::new(2);
+        for _ in 0..5 {
+            let d: SMatrix<f64, 6, 1> = SMatrix::from_fn(|_, _| 1e-6 * rng.gaussian());
+            let c = Pose::new(
+                crate::rotation::exp_so3(&Vector3::new(d[0], d[1], d[2])) * s.view.ref_from_camera.rotation,
+                s.view.ref_from_camera.translation + Vector3::new(d[3], d[4], d[5]),
+            );
+            let b = c * base_from_camera.inverse();
+            let dtheta = crate::rotation::log_so3(&(b.rotation * s.ref_from_base.rotation.transpose()));
+            let dt = b.translation - s.ref_from_base.translation;
+            let pred = j * d;
+            for k in 0..3 {
+                assert!((pred[k] - dtheta[k]).abs() < 1e-11);
+                assert!((pred[3 + k] - dt[k]).abs() < 1e-11);
+            }
+        }
+    }
+
+    #[test]
+    fn bad_joints_are_errors() {
+        let s = ArmScene::paper_150_youbot().unwrap();
+        let loc = locator(&s, true);
+        assert!(matches!(
+            loc.locate_pixels(&s.view.pixels, &s.joints[..4]),
+            Err(Error::JointCount { .. })
+        ));
+        let mut q = s.joints.clone();
+        q[0] = f64::NAN;
+        assert!(loc.locate_pixels(&s.view.pixels, &q).is_err());
+    }
+}
