@@ -1,9 +1,12 @@
 //! The config file schema (TOML, or JSON by extension). Every field is documented in
 //! `docs/config.md`; unknown keys are errors that name the key and the file.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use basepose_core::{Distortion, Intrinsics, Sensor};
+use basepose_core::kinematics::{examples, SerialChain};
+use basepose_core::rotation::from_rpy;
+use basepose_core::Pose;
 use nalgebra::{Matrix3, Vector3};
 use serde::Deserialize;
 
@@ -20,6 +23,69 @@ pub struct Config {
     /// Solver choices.
     #[serde(default)]
     pub solver: SolverConfig,
+    /// The arm (for locate, demo, render from joints).
+    pub arm: Option<ArmConfig>,
+    /// The hand-eye transform, when the arm's URDF has no camera link.
+    pub hand_eye: Option<PoseConfig>,
+    /// The base: commanded pose and floor.
+    pub base: Option<BaseConfig>,
+    /// Pixel noise.
+    pub noise: Option<NoiseConfig>,
+}
+
+/// `[arm]`: a serial chain from a URDF (or a built-in example) between two links.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmConfig {
+    /// A built-in example robot: "youbot" or "ur5" (instead of `urdf`).
+    pub builtin: Option<String>,
+    /// Path of a URDF file, relative to the config file.
+    pub urdf: Option<PathBuf>,
+    /// Base link (default: the built-in's base).
+    pub base_link: Option<String>,
+    /// Hand link, the tip of the chain (default: the built-in's hand).
+    pub tip_link: Option<String>,
+    /// Camera link fixed to the hand: the hand-eye transform is read from the URDF.
+    pub camera_link: Option<String>,
+    /// Default joint values (radians / metres), base to tip.
+    pub joints: Option<Vec<f64>>,
+}
+
+/// A rigid transform: translation `xyz` (metres) and URDF `rpy` (radians).
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PoseConfig {
+    /// Translation in metres.
+    pub xyz: [f64; 3],
+    /// Roll, pitch, yaw in radians (R = Rz(yaw) Ry(pitch) Rx(roll)).
+    #[serde(default)]
+    pub rpy: [f64; 3],
+}
+
+impl PoseConfig {
+    /// The pose.
+    pub fn pose(&self) -> Pose {
+        Pose::new(from_rpy(self.rpy[0], self.rpy[1], self.rpy[2]), Vector3::from(self.xyz))
+    }
+}
+
+/// `[base]`: the commanded base pose and the floor height.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BaseConfig {
+    /// Commanded planar pose (x m, y m, yaw rad) of the base in {R}.
+    pub commanded: Option<[f64; 3]>,
+    /// Height of the floor (the base frame) in {R}, metres.
+    #[serde(default)]
+    pub floor_height: f64,
+}
+
+/// `[noise]`: the pixel noise of the vertex measurements.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoiseConfig {
+    /// Standard deviation of the vertex pixel coordinates (px), for the covariance.
+    pub sigma_px: f64,
 }
 
 /// `[camera]`: the sensor form (width, height, dx, dy, optional cx, cy) and optional
@@ -65,6 +131,15 @@ pub enum Units {
 }
 
 impl Units {
+    /// Metres per unit.
+    pub fn metres(self) -> f64 {
+        match self {
+            Units::Metre => 1.0,
+            Units::Centimetre => 0.01,
+            Units::Millimetre => 0.001,
+        }
+    }
+
     /// The unit's name.
     pub fn name(self) -> &'static str {
         match self {
@@ -96,6 +171,18 @@ pub struct SolverConfig {
 impl Config {
     /// Loads a config from a TOML or JSON (by extension `.json`) file.
     pub fn load(path: &Path) -> Result<Self, Fail> {
+        let mut cfg = Self::load_unresolved(path)?;
+        if let Some(arm) = cfg.arm.as_mut() {
+            if let Some(u) = arm.urdf.as_mut() {
+                if u.is_relative() {
+                    *u = path.parent().unwrap_or(Path::new(".")).join(&*u);
+                }
+            }
+        }
+        Ok(cfg)
+    }
+
+    fn load_unresolved(path: &Path) -> Result<Self, Fail> {
         let text = std::fs::read_to_string(path).usage(format!("cannot read config {}", path.display()))?;
         let is_json = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
         let cfg: Config = if is_json {
@@ -188,6 +275,57 @@ impl Config {
             .iter()
             .map(|p| Vector3::new(p[0], p[1], p[2]))
             .collect()
+    }
+
+    /// The target points in metres (for everything that meets the arm).
+    pub fn points_m(&self) -> Vec<Vector3<f64>> {
+        let k = self.target.units.metres();
+        self.points().iter().map(|p| p * k).collect()
+    }
+
+    /// The arm chain (base to hand) and the hand-eye transform; a usage error naming the
+    /// field when the config has no arm or no hand-eye transform.
+    pub fn arm(&self, file: &Path) -> Result<(SerialChain, Pose), Fail> {
+        let ctx = |field: &str| format!("config {}: {field}", file.display());
+        let arm = self.arm.as_ref().ok_or_else(|| Fail::usage(format!("{}: missing [arm] section", ctx("arm"))))?;
+        let (urdf_text, source, base, tip, camera): (String, String, String, String, Option<String>) =
+            match (&arm.builtin, &arm.urdf) {
+                (Some(_), Some(_)) => return Err(Fail::usage(format!("{}: give builtin or urdf, not both", ctx("arm")))),
+                (None, None) => return Err(Fail::usage(format!("{}: needs builtin or urdf", ctx("arm")))),
+                (Some(b), None) => {
+                    let (u, bl, hl, cl) = match b.as_str() {
+                        "youbot" => (examples::YOUBOT_URDF, examples::YOUBOT_BASE, examples::YOUBOT_HAND, examples::YOUBOT_CAMERA),
+                        "ur5" => (examples::UR5_URDF, examples::UR5_BASE, examples::UR5_HAND, examples::UR5_CAMERA),
+                        other => {
+                            return Err(Fail::usage(format!("{}: {other:?} is not one of \"youbot\", \"ur5\"", ctx("arm.builtin"))))
+                        }
+                    };
+                    (
+                        u.to_string(),
+                        format!("builtin {b}"),
+                        arm.base_link.clone().unwrap_or(bl.into()),
+                        arm.tip_link.clone().unwrap_or(hl.into()),
+                        Some(arm.camera_link.clone().unwrap_or(cl.into())),
+                    )
+                }
+                (None, Some(p)) => {
+                    let text = std::fs::read_to_string(p).usage(format!("{}: cannot read {}", ctx("arm.urdf"), p.display()))?;
+                    let base = arm.base_link.clone().ok_or_else(|| Fail::usage(format!("{}: missing", ctx("arm.base_link"))))?;
+                    let tip = arm.tip_link.clone().ok_or_else(|| Fail::usage(format!("{}: missing", ctx("arm.tip_link"))))?;
+                    (text, p.display().to_string(), base, tip, arm.camera_link.clone())
+                }
+            };
+        let chain = SerialChain::from_urdf_str(&urdf_text, &base, &tip).usage(format!("{}: {source}", ctx("arm")))?;
+        let hand_from_camera = match (&self.hand_eye, camera) {
+            (Some(h), _) => h.pose(),
+            (None, Some(cl)) => SerialChain::from_urdf_str(&urdf_text, &tip, &cl)
+                .and_then(|c| c.base_from_tip(&[]))
+                .usage(format!("{}: camera link {cl:?} below {tip:?}", ctx("arm.camera_link")))?,
+            (None, None) => {
+                return Err(Fail::usage(format!("{}: give [hand_eye] or arm.camera_link", ctx("hand_eye"))));
+            }
+        };
+        Ok((chain, hand_from_camera))
     }
 
     /// The solver options.

@@ -1,7 +1,10 @@
 //! `basepose`: the command line of basepose. Files, configs, output and progress live
 //! here; every number comes from `basepose-core`.
 
+mod commands;
 mod config;
+mod demo;
+mod draw;
 mod fail;
 mod output;
 mod pixels;
@@ -11,7 +14,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-use crate::fail::{Fail, FailExt};
+use crate::fail::Fail;
 use crate::output::Format;
 
 /// Where the base of a mobile manipulator really is, from one image of a known target.
@@ -24,9 +27,18 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// The paper's 150° scene end to end on built-in defaults (no files needed).
+    Demo {
+        /// Directory for the annotated PNG, the input image and the JSON result.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// Output format.
+        #[arg(long, value_enum, default_value = "human")]
+        format: Format,
+    },
     /// Camera estimate (f, S, pose) from pixel coordinates of the target points.
     Solve {
-        /// Config file (TOML, or JSON by extension): [camera], [target], [solver].
+        /// Config file (TOML, or JSON by extension).
         #[arg(long)]
         config: PathBuf,
         /// Pixel coordinates, one `x,y` per target point in order (CSV or JSON).
@@ -36,39 +48,80 @@ enum Command {
         #[arg(long, value_enum, default_value = "human")]
         format: Format,
     },
+    /// Base pose from an image of the target and the arm's joint values.
+    Locate {
+        /// Config file with [camera], [target], [arm] (and optional [hand_eye], [base], [noise]).
+        #[arg(long)]
+        config: PathBuf,
+        /// Image file (PNG, JPEG, PNM, TIFF, BMP).
+        #[arg(long)]
+        image: PathBuf,
+        /// Joint values q1,q2,... (radians; default: arm.joints of the config).
+        #[arg(long, allow_hyphen_values = true)]
+        joints: Option<String>,
+        /// Write the image annotated with the detection and the reprojected model.
+        #[arg(long)]
+        annotate: Option<PathBuf>,
+        /// Output format.
+        #[arg(long, value_enum, default_value = "human")]
+        format: Format,
+    },
+    /// A synthetic image of the target as the arm's camera sees it from the commanded base pose.
+    Render {
+        /// Config file (needs camera.focal_mm and base.commanded).
+        #[arg(long)]
+        config: PathBuf,
+        /// Joint values q1,q2,... (default: arm.joints of the config).
+        #[arg(long, allow_hyphen_values = true)]
+        joints: Option<String>,
+        /// Output PNG.
+        #[arg(short = 'o', long = "out")]
+        out: PathBuf,
+        /// Gaussian image noise, grey levels.
+        #[arg(long, default_value_t = 2.0)]
+        noise: f64,
+        /// Gaussian blur, pixels.
+        #[arg(long, default_value_t = 0.0)]
+        blur: f64,
+        /// Noise seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Output format.
+        #[arg(long, value_enum, default_value = "human")]
+        format: Format,
+    },
+    /// Forward kinematics of a URDF chain.
+    Fk {
+        /// URDF file.
+        #[arg(long)]
+        urdf: PathBuf,
+        /// Base link.
+        #[arg(long)]
+        base: String,
+        /// Tip link.
+        #[arg(long)]
+        tip: String,
+        /// Joint values q1,q2,... (radians / metres).
+        #[arg(long, allow_hyphen_values = true)]
+        joints: String,
+        /// Output format.
+        #[arg(long, value_enum, default_value = "human")]
+        format: Format,
+    },
 }
 
 fn run(cli: Cli) -> Result<(), Fail> {
     match cli.command {
-        Command::Solve { config, pixels, format } => solve(&config, &pixels, format),
+        Command::Demo { out, format } => demo::run(&out, format),
+        Command::Solve { config, pixels, format } => commands::solve(&config, &pixels, format),
+        Command::Locate { config, image, joints, annotate, format } => {
+            commands::locate(&config, &image, joints.as_deref(), annotate.as_deref(), format)
+        }
+        Command::Render { config, joints, out, noise, blur, seed, format } => {
+            commands::render(&config, joints.as_deref(), &out, noise, blur, seed, format)
+        }
+        Command::Fk { urdf, base, tip, joints, format } => commands::fk(&urdf, &base, &tip, &joints, format),
     }
-}
-
-fn solve(config: &std::path::Path, pixels: &std::path::Path, format: Format) -> Result<(), Fail> {
-    let cfg = config::Config::load(config)?;
-    let px = pixels::read_pixels(pixels)?;
-    let sensor = cfg.sensor().usage(format!("config {}: [camera]", config.display()))?;
-    let points = cfg.points();
-    if px.len() != points.len() {
-        return Err(Fail::usage(format!(
-            "pixels {} has {} points but target.points in {} has {}",
-            pixels.display(),
-            px.len(),
-            config.display(),
-            points.len()
-        )));
-    }
-    let est = basepose_core::solve_lines(&points, &px, &sensor, &cfg.line_options()).processing(format!(
-        "solving {} with {}",
-        pixels.display(),
-        config.display()
-    ))?;
-    let units = cfg.target.units.name();
-    match format {
-        Format::Json => println!("{}", output::estimate_json(&est, units)),
-        Format::Human => print!("{}", output::estimate_table(&est, units)),
-    }
-    Ok(())
 }
 
 fn main() -> ExitCode {

@@ -1,0 +1,206 @@
+//! The commands other than `demo`: solve, locate, render, fk.
+
+use std::path::Path;
+
+use basepose_core::hexagon::DetectOptions;
+use basepose_core::locate::Locator;
+use basepose_core::render::{render_target, Antialias, RenderOptions};
+use basepose_core::rotation::{quat_xyzw, rpy};
+use basepose_core::{base, camera, kinematics::SerialChain, read_image, Pose};
+use serde_json::json;
+
+use crate::config::Config;
+use crate::fail::{Fail, FailExt};
+use crate::output::{self, Format};
+
+/// Parses `--joints q1,q2,...`.
+pub fn parse_joints(text: &str) -> Result<Vec<f64>, Fail> {
+    text.split(',')
+        .enumerate()
+        .map(|(i, t)| {
+            let v: f64 = t.trim().parse().map_err(|_| Fail::usage(format!("--joints: value {i} ({t:?}) is not a number")))?;
+            if v.is_finite() {
+                Ok(v)
+            } else {
+                Err(Fail::usage(format!("--joints: value {i} is not finite")))
+            }
+        })
+        .collect()
+}
+
+fn joints_or_config(joints: Option<&str>, cfg: &Config, file: &Path) -> Result<Vec<f64>, Fail> {
+    match joints {
+        Some(j) => parse_joints(j),
+        None => cfg.arm.as_ref().and_then(|a| a.joints.clone()).ok_or_else(|| {
+            Fail::usage(format!("--joints not given and config {} has no arm.joints", file.display()))
+        }),
+    }
+}
+
+fn mat_json(p: &Pose) -> serde_json::Value {
+    let m = p.to_matrix();
+    json!((0..4).map(|i| (0..4).map(|j| m[(i, j)]).collect::<Vec<_>>()).collect::<Vec<_>>())
+}
+
+/// `basepose solve`.
+pub fn solve(config: &Path, pixels: &Path, format: Format) -> Result<(), Fail> {
+    let cfg = Config::load(config)?;
+    let px = crate::pixels::read_pixels(pixels)?;
+    let sensor = cfg.sensor().usage(format!("config {}: [camera]", config.display()))?;
+    let points = cfg.points();
+    if px.len() != points.len() {
+        return Err(Fail::usage(format!(
+            "pixels {} has {} points but target.points in {} has {}",
+            pixels.display(),
+            px.len(),
+            config.display(),
+            points.len()
+        )));
+    }
+    let est = basepose_core::solve_lines(&points, &px, &sensor, &cfg.line_options())
+        .processing(format!("solving {} with {}", pixels.display(), config.display()))?;
+    let units = cfg.target.units.name();
+    match format {
+        Format::Json => println!("{}", output::estimate_json(&est, units)),
+        Format::Human => print!("{}", output::estimate_table(&est, units)),
+    }
+    Ok(())
+}
+
+/// The locator a config describes (target in metres).
+fn locator(cfg: &Config, file: &Path) -> Result<Locator, Fail> {
+    let (chain, hand_from_camera) = cfg.arm(file)?;
+    let sensor = cfg.sensor().usage(format!("config {}: [camera]", file.display()))?;
+    let intrinsics = cfg.known_intrinsics().usage(format!("config {}: [camera]", file.display()))?;
+    let floor = cfg.base.map_or(0.0, |b| b.floor_height);
+    let commanded = cfg.base.and_then(|b| b.commanded).map(|[x, y, yaw]| {
+        let p = base::pose_from_planar(x, y, yaw);
+        Pose::new(p.rotation, p.translation + nalgebra::Vector3::new(0.0, 0.0, floor))
+    });
+    Ok(Locator {
+        sensor,
+        intrinsics,
+        target_points: cfg.points_m(),
+        chain,
+        hand_from_camera,
+        commanded_ref_from_base: commanded,
+        sigma_px: cfg.noise.map(|n| n.sigma_px),
+        floor_height: floor,
+        detect: DetectOptions::default(),
+    })
+}
+
+/// `basepose locate`.
+pub fn locate(config: &Path, image: &Path, joints: Option<&str>, annotate: Option<&Path>, format: Format) -> Result<(), Fail> {
+    let cfg = Config::load(config)?;
+    let loc = locator(&cfg, config)?;
+    let q = joints_or_config(joints, &cfg, config)?;
+    loc.chain.check_joints(&q, &Default::default()).usage("--joints")?;
+    let img = read_image(image).usage(format!("--image {}", image.display()))?;
+    let l = loc.locate(&img, &q).processing(format!("image {}", image.display()))?;
+    if let Some(path) = annotate {
+        let reproj = camera::project_points(&loc.sensor, &l.camera.intrinsics, &l.camera.ref_from_camera, &loc.target_points)
+            .processing("reprojecting the model")?;
+        crate::draw::annotate(&img, &l.vertices, &reproj, loc.sensor.cx, loc.sensor.cy, path)?;
+    }
+    let (x, y, yaw) = l.planar;
+    let (sx, sy, syaw) = l.planar_std;
+    match format {
+        Format::Json => {
+            let cov: Vec<Vec<f64>> = (0..6).map(|i| (0..6).map(|j| l.base_covariance[(i, j)]).collect()).collect();
+            let doc = json!({
+                "image": image.display().to_string(),
+                "ref_from_base": mat_json(&l.ref_from_base),
+                "base_covariance": cov,
+                "planar": [x, y, yaw],
+                "planar_std": [sx, sy, syaw],
+                "correction": l.correction.map(|c| [c.0, c.1, c.2]),
+                "out_of_plane": {"dz_m": l.out_of_plane.dz, "roll": l.out_of_plane.roll, "pitch": l.out_of_plane.pitch},
+                "vertices": l.vertices.iter().map(|v| [v.x, v.y]).collect::<Vec<_>>(),
+                "camera": output::estimate_json(&l.camera, "m"),
+            });
+            println!("{doc}");
+        }
+        Format::Human => {
+            println!("base x, y       {x:.4}, {y:.4} m  (± {sx:.4}, {sy:.4})");
+            println!("base yaw        {:.3} deg (± {:.3})", yaw.to_degrees(), syaw.to_degrees());
+            if let Some((dx, dy, dyaw)) = l.correction {
+                println!("correction      dx {dx:.4} m, dy {dy:.4} m, dyaw {:.3} deg", dyaw.to_degrees());
+            }
+            println!(
+                "out of plane    dz {:.4} m, tilt {:.3} deg",
+                l.out_of_plane.dz,
+                l.out_of_plane.tilt.to_degrees()
+            );
+            print!("{}", output::estimate_table(&l.camera, "m"));
+        }
+    }
+    Ok(())
+}
+
+/// `basepose render`: the image the arm's camera sees from the commanded base pose.
+#[allow(clippy::too_many_arguments)]
+pub fn render(
+    config: &Path,
+    joints: Option<&str>,
+    out: &Path,
+    noise: f64,
+    blur: f64,
+    seed: u64,
+    format: Format,
+) -> Result<(), Fail> {
+    let cfg = Config::load(config)?;
+    let loc = locator(&cfg, config)?;
+    let q = joints_or_config(joints, &cfg, config)?;
+    let intr = loc.intrinsics.ok_or_else(|| {
+        Fail::usage(format!("config {}: [camera] needs focal_mm (or K) to render", config.display()))
+    })?;
+    let ref_from_base = loc
+        .commanded_ref_from_base
+        .ok_or_else(|| Fail::usage(format!("config {}: [base].commanded is needed to render", config.display())))?;
+    let ref_from_camera = ref_from_base * loc.chain.base_from_tip(&q).usage("--joints")? * loc.hand_from_camera;
+    let opts = RenderOptions { antialias: Antialias::Exact, noise_sigma: noise, blur_sigma: blur, seed, ..RenderOptions::default() };
+    let img = render_target(&loc.target_points, &loc.sensor, &intr, &ref_from_camera, &opts).processing("rendering")?;
+    std::fs::write(out, img.to_png().processing("encoding PNG")?).processing(format!("cannot write {}", out.display()))?;
+    let px = camera::project_points(&loc.sensor, &intr, &ref_from_camera, &loc.target_points).processing("projecting")?;
+    match format {
+        Format::Json => println!(
+            "{}",
+            json!({"image": out.display().to_string(), "ref_from_camera": mat_json(&ref_from_camera),
+                   "vertices": px.iter().map(|v| [v.x, v.y]).collect::<Vec<_>>()})
+        ),
+        Format::Human => {
+            println!("wrote {} ({}×{})", out.display(), img.width, img.height);
+            for (i, p) in px.iter().enumerate() {
+                println!("  vertex {i}: ({:.4}, {:.4}) px", p.x, p.y);
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `basepose fk`.
+pub fn fk(urdf: &Path, base_link: &str, tip: &str, joints: &str, format: Format) -> Result<(), Fail> {
+    let chain = SerialChain::from_urdf_file(urdf, base_link, tip).usage(format!("--urdf {}", urdf.display()))?;
+    let q = parse_joints(joints)?;
+    let p = chain.base_from_tip(&q).usage("--joints")?;
+    let t = p.translation;
+    let [r, pi, y] = rpy(&p.rotation);
+    match format {
+        Format::Json => println!(
+            "{}",
+            json!({"base_from_tip": mat_json(&p), "xyz": [t.x, t.y, t.z], "rpy": [r, pi, y],
+                   "quat_xyzw": quat_xyzw(&p.rotation), "joint_names": chain.joint_names()})
+        ),
+        Format::Human => {
+            println!("{base_link} → {tip} ({} joints: {})", chain.dof(), chain.joint_names().join(", "));
+            println!("xyz  {:.6} {:.6} {:.6} m", t.x, t.y, t.z);
+            println!("rpy  {r:.6} {pi:.6} {y:.6} rad");
+            let m = p.to_matrix();
+            for i in 0..4 {
+                println!("  [{:>10.6} {:>10.6} {:>10.6} {:>10.6}]", m[(i, 0)], m[(i, 1)], m[(i, 2)], m[(i, 3)]);
+            }
+        }
+    }
+    Ok(())
+}
