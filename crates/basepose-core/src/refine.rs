@@ -17,6 +17,17 @@
 //! Nielsen's damping update) on fixed-size matrices, with the analytic Jacobian of
 //! [`crate::camera::project_with_full_jacobian`].
 //!
+//! The steps are taken in an object-centred chart: the target centroid `c` sits at
+//! `t = Rᵀ(c − T) = (a, b, 1)/κ` in the camera frame, the image scale is `m = f κ`, and the
+//! rotation turns the target about its centroid in the camera frame, `Rᵀ ← exp([ω]×)Rᵀ`;
+//! the chart's Jacobian is `J · ∂(f, T, δθ)/∂(m, a, b, κ, ω)`. The near-planar bolt's
+//! flat valley (f and the distance trading off, the near-critical views of SPEC §3.1) is
+//! curved in (f, T) and LM crawls along it (tens to hundreds of iterations, the planar
+//! flip drifting towards f → ∞); in the chart it is the straight κ axis (m, a, b fixed
+//! hold the centroid's image and the image size), and LM converges in ~10 iterations,
+//! with κ → 0 (the affine limit) reachable instead of f → ∞. The minimum is the same:
+//! only the path changes.
+//!
 //! Multi-start ([`estimate_camera`]): the 9-unknown linear solution, the planar-variant
 //! solution and the *planar flip* of the best refined pose are each refined, and the
 //! lowest cost wins. The flip: for a (near-)planar target seen under weak perspective the
@@ -347,24 +358,84 @@ impl State {
             _ => 0.0,
         }
     }
+}
 
-    /// The state moved by `delta` on the free parameters `idx`; `None` if f or S ≤ 0.
-    fn apply<const P: usize>(&self, idx: &[usize; P], delta: &SVector<f64, P>) -> Option<State> {
+/// The object-centred chart in which LM steps (see the module doc): coordinates
+/// `(m, S, ω, a, b, κ, k1…k3)` with the target centroid `c` at `t = Rᵀ(c − T) = (a, b, 1)/κ`
+/// in the camera frame, `m = f κ` the image scale, and ω a rotation of the target about
+/// its centroid in the camera frame, `Rᵀ ← exp([ω]×) Rᵀ`. With f free the f–distance
+/// valley of near-planar targets is the straight κ axis here (m, a, b fixed keep the
+/// image of the centroid and the image size), where in (f, T) it is curved.
+#[derive(Debug, Clone, Copy)]
+struct Chart {
+    /// The target centroid `c` in {R}.
+    centroid: Vector3<f64>,
+    /// Whether f is free (m is then a coordinate; otherwise f is held and m follows κ).
+    focal_free: bool,
+}
+
+impl Chart {
+    /// The centroid in the camera frame, `t = Rᵀ (c − T)`.
+    fn centroid_in_camera(&self, st: &State) -> Vector3<f64> {
+        st.pose.inverse_transform_point(&self.centroid)
+    }
+
+    /// The value of chart coordinate `k` at `st` (0 for ω).
+    fn value(&self, st: &State, k: usize) -> f64 {
+        let t = self.centroid_in_camera(st);
+        match k {
+            0 => st.intr.focal_mm / t.z,
+            5 => t.x / t.z,
+            6 => t.y / t.z,
+            7 => 1.0 / t.z,
+            _ => st.value(k),
+        }
+    }
+
+    /// `∂(f, S, δθ, T, k)/∂(m, S, ω, a, b, κ, k)` at `st`: maps chart steps to the model's
+    /// parameters (so `J_chart = J · D`).
+    fn derivative(&self, st: &State) -> SMatrix<f64, FULL_PARAMETERS, FULL_PARAMETERS> {
+        let mut d = SMatrix::<f64, FULL_PARAMETERS, FULL_PARAMETERS>::identity();
+        let t = self.centroid_in_camera(st);
+        let r = st.pose.rotation;
+        let rt = r * t;
+        // f = m / κ.
+        d[(0, 0)] = t.z;
+        d[(0, 7)] = -st.intr.focal_mm * t.z;
+        // δθ = −R ω; T = c − R t moves with R: ∂T/∂ω = −[R t]× R.
+        d.fixed_view_mut::<3, 3>(2, 2).copy_from(&(-r));
+        d.fixed_view_mut::<3, 3>(5, 2)
+            .copy_from(&(-crate::rotation::skew(&rt) * r));
+        // T = c − R (a, b, 1)/κ.
+        d.fixed_view_mut::<3, 1>(5, 5).copy_from(&(-r.column(0) * t.z));
+        d.fixed_view_mut::<3, 1>(5, 6).copy_from(&(-r.column(1) * t.z));
+        d.fixed_view_mut::<3, 1>(5, 7).copy_from(&(rt * t.z));
+        d
+    }
+
+    /// `st` moved by the chart step `delta` on the free coordinates `idx`; `None` if f,
+    /// S or the centroid depth would not be positive.
+    fn apply<const P: usize>(&self, st: &State, idx: &[usize; P], delta: &SVector<f64, P>) -> Option<State> {
         let mut full = [0.0; FULL_PARAMETERS];
         for (c, &k) in idx.iter().enumerate() {
             full[k] = delta[c];
         }
-        let mut s = *self;
-        s.intr.focal_mm += full[0];
+        let t = self.centroid_in_camera(st);
+        let kappa = 1.0 / t.z + full[7];
+        let (a, b) = (t.x / t.z + full[5], t.y / t.z + full[6]);
+        let mut s = *st;
+        if self.focal_free {
+            s.intr.focal_mm = (st.intr.focal_mm / t.z + full[0]) / kappa;
+        }
         s.intr.scale += full[1];
-        if !(s.intr.focal_mm > 0.0 && s.intr.scale > 0.0) {
+        if !(kappa > 0.0 && s.intr.focal_mm > 0.0 && s.intr.scale > 0.0 && s.intr.focal_mm.is_finite()) {
             return None;
         }
-        let dtheta = Vector3::new(full[2], full[3], full[4]);
-        if dtheta != Vector3::zeros() {
-            s.pose.rotation = exp_so3(&dtheta) * s.pose.rotation;
+        let omega = Vector3::new(full[2], full[3], full[4]);
+        if omega != Vector3::zeros() {
+            s.pose.rotation = st.pose.rotation * exp_so3(&omega).transpose();
         }
-        s.pose.translation += Vector3::new(full[5], full[6], full[7]);
+        s.pose.translation = self.centroid - s.pose.rotation * (Vector3::new(a, b, 1.0) / kappa);
         let d = &mut s.intr.distortion;
         d.k1 += full[8];
         d.k2 += full[9];
@@ -461,7 +532,20 @@ fn levenberg_marquardt<const P: usize>(
     opts: &LmOptions,
 ) -> Result<(State, LmCore)> {
     prob.check_front(&x0)?;
-    let Some((mut a, mut g, mut cost)) = prob.linearise(&x0, idx) else {
+    let n = prob.points.len().max(1) as f64;
+    let chart = Chart {
+        centroid: prob.points.iter().sum::<Vector3<f64>>() / n,
+        focal_free: idx.contains(&0),
+    };
+    // The normal equations in the chart: JᵀJ → DᵀJᵀJD, Jᵀr → DᵀJᵀr.
+    let linearise = |st: &State| {
+        let (a, g, c) = prob.linearise(st, idx)?;
+        let full = chart.derivative(st);
+        let d = SMatrix::<f64, P, P>::from_fn(|r, c| full[(idx[r], idx[c])]);
+        let dt = d.transpose();
+        Some((dt * a * d, dt * g, c))
+    };
+    let Some((mut a, mut g, mut cost)) = linearise(&x0) else {
         return Err(Error::Degenerate {
             what: "Levenberg-Marquardt",
             reason: "the start cannot be projected".into(),
@@ -513,9 +597,9 @@ fn levenberg_marquardt<const P: usize>(
                 continue;
             };
             let delta = -ch.solve(&g);
-            let small = (0..P).all(|k| delta[k].abs() <= opts.step_tolerance * (x.value(idx[k]).abs() + 1.0));
-            let cand = x.apply(idx, &delta);
-            let lin = cand.as_ref().and_then(|c| prob.linearise(c, idx));
+            let small = (0..P).all(|k| delta[k].abs() <= opts.step_tolerance * (chart.value(&x, idx[k]).abs() + 1.0));
+            let cand = chart.apply(&x, idx, &delta);
+            let lin = cand.as_ref().and_then(linearise);
             match (cand, lin) {
                 (Some(c), Some((a2, g2, new_cost))) if new_cost < cost => {
                     let predicted = 0.5 * (lambda * delta.component_mul(&diag).dot(&delta) - delta.dot(&g));
