@@ -488,6 +488,58 @@ pub fn solve_lines(
     options: &LineOptions,
 ) -> Result<CameraEstimate> {
     validate_correspondences(object_points, pixels, options.collinear_threshold)?;
+    let lin = linear_solution(object_points, pixels, sensor, options)?;
+    let rms_px = rms_reprojection(sensor, &lin.intrinsics, &lin.ref_from_camera, object_points, pixels)?;
+    let observability = observability(
+        sensor,
+        &lin.intrinsics,
+        &lin.ref_from_camera,
+        object_points,
+        lin.planar_condition,
+        options.focal_flag_per_px,
+    );
+    Ok(CameraEstimate {
+        intrinsics: lin.intrinsics,
+        ref_from_camera: lin.ref_from_camera,
+        rms_px,
+        singular_values: lin.singular_values,
+        method: lin.method,
+        observability,
+        covariance: None,
+        full_covariance: None,
+        estimated: [
+            true, true, true, true, true, true, true, true, false, false, false, false, false,
+        ],
+        sigma_px_used: None,
+        unobservable: false,
+        report: None,
+    })
+}
+
+/// The bare linear solution (no reprojection RMS, no observability): what
+/// [`solve_lines`] returns before its diagnostics, and the start of the refinement.
+#[derive(Debug, Clone)]
+pub(crate) struct LinearSolution {
+    /// f and S (no distortion).
+    pub(crate) intrinsics: Intrinsics,
+    /// The pose `ref_from_camera`.
+    pub(crate) ref_from_camera: Pose,
+    /// Singular values of the constraint matrix, descending.
+    pub(crate) singular_values: Vec<f64>,
+    /// The form used.
+    pub(crate) method: LineMethod,
+    /// The planar variant's condition number.
+    pub(crate) planar_condition: Option<f64>,
+}
+
+/// [`solve_lines`] on correspondences that were already validated, without the
+/// diagnostics (so the refinement's starts do not pay for them).
+pub(crate) fn linear_solution(
+    object_points: &[Vector3<f64>],
+    pixels: &[Vector2<f64>],
+    sensor: &Sensor,
+    options: &LineOptions,
+) -> Result<LinearSolution> {
     let mm: Vec<Vector2<f64>> = pixels.iter().map(|p| sensor.pixel_to_mm(p)).collect();
     // Normalise the sensor coordinates so the three entries of L are of one magnitude;
     // the focal length comes out in these units and is scaled back.
@@ -553,61 +605,27 @@ pub fn solve_lines(
     let (s, f_n, r) = recover_from_w(&w)?;
     let f = f_n * norm;
     let t = solve_translation(object_points, &mm, &r, f, s)?;
-    finish(
-        object_points,
-        pixels,
-        sensor,
-        options,
-        f,
-        s,
-        Pose::new(r, t),
-        sv,
-        method,
-        None,
-    )
+    finish(f, s, Pose::new(r, t), sv, method, None)
 }
 
-#[allow(clippy::too_many_arguments)]
 fn finish(
-    points: &[Vector3<f64>],
-    pixels: &[Vector2<f64>],
-    sensor: &Sensor,
-    options: &LineOptions,
     f: f64,
     s: f64,
     pose: Pose,
     singular_values: Vec<f64>,
     method: LineMethod,
     planar_condition: Option<f64>,
-) -> Result<CameraEstimate> {
+) -> Result<LinearSolution> {
     let intrinsics = Intrinsics::new(f, s).map_err(|_| Error::Degenerate {
         what: "line-plane solver",
         reason: format!("recovered f = {f:.6e} mm, S = {s:.6e} are not usable"),
     })?;
-    let rms_px = rms_reprojection(sensor, &intrinsics, &pose, points, pixels)?;
-    let observability = observability(
-        sensor,
-        &intrinsics,
-        &pose,
-        points,
-        planar_condition,
-        options.focal_flag_per_px,
-    );
-    Ok(CameraEstimate {
+    Ok(LinearSolution {
         intrinsics,
         ref_from_camera: pose,
-        rms_px,
         singular_values,
         method,
-        observability,
-        covariance: None,
-        full_covariance: None,
-        estimated: [
-            true, true, true, true, true, true, true, true, false, false, false, false, false,
-        ],
-        sigma_px_used: None,
-        unobservable: false,
-        report: None,
+        planar_condition,
     })
 }
 
@@ -620,7 +638,7 @@ fn solve_planar(
     norm: f64,
     sensor: &Sensor,
     options: &LineOptions,
-) -> Result<CameraEstimate> {
+) -> Result<LinearSolution> {
     let (c, _, q) = principal_axes(points);
     let local: Vec<Vector3<f64>> = points.iter().map(|p| q.transpose() * (p - c)).collect();
     let cons = pair_constraints(&local, mm_n);
@@ -694,18 +712,7 @@ fn solve_planar(
         }
     }
     match best {
-        Some((_, pose)) => finish(
-            points,
-            pixels,
-            sensor,
-            options,
-            f,
-            s,
-            pose,
-            sv,
-            LineMethod::Planar,
-            Some(condition),
-        ),
+        Some((_, pose)) => finish(f, s, pose, sv, LineMethod::Planar, Some(condition)),
         None => Err(last_err.unwrap_or(Error::Degenerate {
             what: "planar line-plane solver",
             reason: "no candidate".into(),

@@ -45,15 +45,15 @@
 //! matrix, whose eigenvalues are then floored at 1e-14 of the largest) sets
 //! `CameraEstimate::unobservable` and shows as a huge variance, never as a confident one.
 
-use nalgebra::{Cholesky, Matrix3, SMatrix, SVector, SymmetricEigen, Vector2, Vector3};
+use nalgebra::{Cholesky, Matrix2, Matrix3, SMatrix, SVector, SymmetricEigen, Vector2, Vector3};
 
 use crate::camera::{
     project_in_camera, project_with_full_jacobian, undistort_pixels, Distortion, Intrinsics, Sensor, FULL_PARAMETERS,
 };
 use crate::error::{check_positive, Error, Result};
 use crate::lines::{
-    observability, principal_axes, solve_lines, validate_correspondences, validate_correspondences_min, CameraEstimate,
-    LineMethod, LineOptions,
+    linear_solution, observability, principal_axes, validate_correspondences, validate_correspondences_min,
+    CameraEstimate, LineMethod, LineOptions,
 };
 use crate::pnp::{pose_candidates, PoseStart, MIN_POSE_POINTS};
 use crate::pose::Pose;
@@ -372,6 +372,8 @@ struct Chart {
     centroid: Vector3<f64>,
     /// Whether f is free (m is then a coordinate; otherwise f is held and m follows κ).
     focal_free: bool,
+    /// Whether some distortion coefficient is free (its Jacobian columns are needed).
+    distortion_free: bool,
 }
 
 impl Chart {
@@ -392,25 +394,67 @@ impl Chart {
         }
     }
 
-    /// `∂(f, S, δθ, T, k)/∂(m, S, ω, a, b, κ, k)` at `st`: maps chart steps to the model's
-    /// parameters (so `J_chart = J · D`).
-    fn derivative(&self, st: &State) -> SMatrix<f64, FULL_PARAMETERS, FULL_PARAMETERS> {
-        let mut d = SMatrix::<f64, FULL_PARAMETERS, FULL_PARAMETERS>::identity();
-        let t = self.centroid_in_camera(st);
-        let r = st.pose.rotation;
-        let rt = r * t;
-        // f = m / κ.
-        d[(0, 0)] = t.z;
-        d[(0, 7)] = -st.intr.focal_mm * t.z;
-        // δθ = −R ω; T = c − R t moves with R: ∂T/∂ω = −[R t]× R.
-        d.fixed_view_mut::<3, 3>(2, 2).copy_from(&(-r));
-        d.fixed_view_mut::<3, 3>(5, 2)
-            .copy_from(&(-crate::rotation::skew(&rt) * r));
-        // T = c − R (a, b, 1)/κ.
-        d.fixed_view_mut::<3, 1>(5, 5).copy_from(&(-r.column(0) * t.z));
-        d.fixed_view_mut::<3, 1>(5, 6).copy_from(&(-r.column(1) * t.z));
-        d.fixed_view_mut::<3, 1>(5, 7).copy_from(&(rt * t.z));
-        d
+    /// The pixel of `point_in_ref` and its 2×13 Jacobian with respect to the chart
+    /// coordinates, given `rc = Rᵀ` and the centroid `t` in the camera frame. With
+    /// `q = Rᵀ(P − c)` the point in the camera is `q + t`; `∂/∂ω = −[q]×`,
+    /// `∂/∂(a, b, κ) = (e_x, e_y, −t)/κ`, and f = m/κ adds `∂π/∂f · (1/κ, −f/κ)` to the
+    /// (m, κ) columns when f is free. `None` behind the camera.
+    fn project(
+        &self,
+        sensor: &Sensor,
+        st: &State,
+        rc: &Matrix3<f64>,
+        t: &Vector3<f64>,
+        point_in_ref: &Vector3<f64>,
+    ) -> Option<(Vector2<f64>, SMatrix<f64, 2, FULL_PARAMETERS>)> {
+        let intr = &st.intr;
+        let q = rc * (point_in_ref - self.centroid);
+        let pc = q + t;
+        if !(pc.z > 0.0 && pc.z.is_finite()) {
+            return None;
+        }
+        let iz = 1.0 / pc.z;
+        let n = Vector2::new(pc.x * iz, pc.y * iz);
+        let (fx, fy) = (intr.fx(sensor), intr.fy(sensor));
+        let (nd, jd) = if intr.distortion.is_zero() {
+            (n, Matrix2::identity())
+        } else {
+            intr.distortion.distort_with_jacobian(&n)
+        };
+        let pixel = Vector2::new(fx * nd.x + sensor.cx, fy * nd.y + sensor.cy);
+        let dn_dpc = SMatrix::<f64, 2, 3>::new(iz, 0.0, -n.x * iz, 0.0, iz, -n.y * iz);
+        let dpix_dpc = Matrix2::new(fx, 0.0, 0.0, fy) * jd * dn_dpc;
+        let dpix_df = Vector2::new(fx * nd.x, fy * nd.y) / intr.focal_mm;
+        let tz = t.z;
+        let mut j = SMatrix::<f64, 2, FULL_PARAMETERS>::zeros();
+        j.set_column(0, &(dpix_df * tz));
+        j[(0, 1)] = intr.focal_mm * nd.x / sensor.dx;
+        j.fixed_view_mut::<2, 3>(0, 2)
+            .copy_from(&(-dpix_dpc * crate::rotation::skew(&q)));
+        j.set_column(5, &(dpix_dpc.column(0) * tz));
+        j.set_column(6, &(dpix_dpc.column(1) * tz));
+        let mut dk = -(dpix_dpc * t) * tz;
+        if self.focal_free {
+            dk -= dpix_df * (intr.focal_mm * tz);
+        }
+        j.set_column(7, &dk);
+        if !intr.distortion.is_zero() || self.distortion_free {
+            let (x, y) = (n.x, n.y);
+            let r2 = x * x + y * y;
+            let (r4, xy2) = (r2 * r2, 2.0 * x * y);
+            let cols = [
+                (x * r2, y * r2),
+                (x * r4, y * r4),
+                (xy2, r2 + 2.0 * y * y),
+                (r2 + 2.0 * x * x, xy2),
+                (x * r4 * r2, y * r4 * r2),
+            ];
+            for (k, (a, b)) in cols.into_iter().enumerate() {
+                j[(0, 8 + k)] = fx * a;
+                j[(1, 8 + k)] = fy * b;
+            }
+        }
+        Some((pixel, j))
     }
 
     /// `st` moved by the chart step `delta` on the free coordinates `idx`; `None` if f,
@@ -477,18 +521,22 @@ impl Problem<'_> {
         Ok(())
     }
 
-    /// Weighted normal matrix, gradient and cost on the free parameters `idx`.
+    /// Weighted normal matrix, gradient and cost on the free chart coordinates `idx`
+    /// (the Jacobian of each point from [`Chart::project`]).
     #[allow(clippy::type_complexity)]
     fn linearise<const P: usize>(
         &self,
         st: &State,
+        chart: &Chart,
         idx: &[usize; P],
     ) -> Option<(SMatrix<f64, P, P>, SVector<f64, P>, f64)> {
         let mut a = SMatrix::<f64, P, P>::zeros();
         let mut g = SVector::<f64, P>::zeros();
         let mut c = 0.0;
+        let rc = st.pose.rotation.transpose();
+        let t = chart.centroid_in_camera(st);
         for (p, m) in self.points.iter().zip(self.pixels) {
-            let (px, j) = project_with_full_jacobian(&self.sensor, &st.intr, &st.pose, p)?;
+            let (px, j) = chart.project(&self.sensor, st, &rc, &t, p)?;
             let r = px - m;
             let (rho, w) = self.loss.rho(r.norm_squared());
             c += rho;
@@ -536,16 +584,9 @@ fn levenberg_marquardt<const P: usize>(
     let chart = Chart {
         centroid: prob.points.iter().sum::<Vector3<f64>>() / n,
         focal_free: idx.contains(&0),
+        distortion_free: idx.iter().any(|&k| k >= 8),
     };
-    // The normal equations in the chart: JᵀJ → DᵀJᵀJD, Jᵀr → DᵀJᵀr.
-    let linearise = |st: &State| {
-        let (a, g, c) = prob.linearise(st, idx)?;
-        let full = chart.derivative(st);
-        let d = SMatrix::<f64, P, P>::from_fn(|r, c| full[(idx[r], idx[c])]);
-        let dt = d.transpose();
-        Some((dt * a * d, dt * g, c))
-    };
-    let Some((mut a, mut g, mut cost)) = linearise(&x0) else {
+    let Some((mut a, mut g, mut cost)) = prob.linearise(&x0, &chart, idx) else {
         return Err(Error::Degenerate {
             what: "Levenberg-Marquardt",
             reason: "the start cannot be projected".into(),
@@ -598,8 +639,11 @@ fn levenberg_marquardt<const P: usize>(
             };
             let delta = -ch.solve(&g);
             let small = (0..P).all(|k| delta[k].abs() <= opts.step_tolerance * (chart.value(&x, idx[k]).abs() + 1.0));
-            let cand = chart.apply(&x, idx, &delta);
-            let lin = cand.as_ref().and_then(linearise);
+            // The cost alone decides; the Jacobian is only built for an accepted step.
+            let cand = chart
+                .apply(&x, idx, &delta)
+                .filter(|c| prob.cost(c).is_some_and(|new_cost| new_cost < cost));
+            let lin = cand.as_ref().and_then(|c| prob.linearise(c, &chart, idx));
             match (cand, lin) {
                 (Some(c), Some((a2, g2, new_cost))) if new_cost < cost => {
                     let predicted = 0.5 * (lambda * delta.component_mul(&diag).dot(&delta) - delta.dot(&g));
@@ -933,7 +977,7 @@ fn finish(
 /// `sigma_px_used` is `None` (the estimate itself is still returned).
 ///
 /// # Errors
-/// Every error of [`solve_lines`] when all linear starts fail (the input checks always
+/// Every error of [`solve_lines`](crate::lines::solve_lines) when all linear starts fail (the input checks always
 /// apply); [`Error::InvalidValue`] for a non-positive or non-finite `focal_mm`, `scale`
 /// or `sigma_px` (or bad LM options); [`Error::TooFewPoints`] when the model has more
 /// unknowns than the 2N pixel coordinates; [`Error::NotConverged`] (with the iteration
@@ -972,10 +1016,10 @@ pub fn estimate_camera(
         let lin_pixels: &[Vector2<f64>] = if dist.is_zero() {
             pixels
         } else {
-            let first = solve_lines(object_points, pixels, sensor, &options.line)?;
+            let first = linear_solution(object_points, pixels, sensor, &options.line)?;
             let approx = Intrinsics::new(
-                options.focal_mm.unwrap_or(first.focal_mm()),
-                options.scale.unwrap_or(first.scale()),
+                options.focal_mm.unwrap_or(first.intrinsics.focal_mm),
+                options.scale.unwrap_or(first.intrinsics.scale),
             )?
             .with_distortion(dist);
             undist = undistort_pixels(sensor, &approx, pixels)?;
@@ -993,7 +1037,8 @@ pub fn estimate_camera(
                 method: m,
                 ..options.line
             };
-            match solve_lines(object_points, lin_pixels, sensor, &lo) {
+            // The inputs are validated: the bare solution, diagnostics come at the end.
+            match linear_solution(object_points, lin_pixels, sensor, &lo) {
                 Ok(est) => {
                     planar_done |= est.method == LineMethod::Planar;
                     if singular_values.is_empty() {
@@ -1001,8 +1046,8 @@ pub fn estimate_camera(
                         method = est.method;
                     }
                     let intr = Intrinsics {
-                        focal_mm: options.focal_mm.unwrap_or(est.focal_mm()),
-                        scale: options.scale.unwrap_or(est.scale()),
+                        focal_mm: options.focal_mm.unwrap_or(est.intrinsics.focal_mm),
+                        scale: options.scale.unwrap_or(est.intrinsics.scale),
                         distortion: dist,
                     };
                     starts.push((
@@ -1572,5 +1617,109 @@ mod tests {
         assert!(matches!(e, Error::NotConverged { .. }), "{e}");
         let msg = e.to_string();
         assert!(msg.contains("after 1 iterations") && msg.contains("cost"), "{msg}");
+    }
+}
+#[cfg(test)]
+mod chart_tests {
+    use super::*;
+    use crate::lines::solve_lines;
+    use crate::scene::{Scene, SceneRng, TargetKind};
+
+    #[test]
+    fn chart_jacobian_matches_central_differences() {
+        let mut rng = SceneRng::new(31);
+        let d = Distortion::from_opencv(&[-0.2, 0.05, 1e-3, -5e-4, 0.01]).unwrap();
+        let sc = Scene::random(&mut rng, TargetKind::General, 8, (8.0, 20.0), (0.95, 1.05)).unwrap();
+        let st = State {
+            intr: sc.intrinsics.with_distortion(d),
+            pose: sc.ref_from_camera,
+        };
+        let idx: [usize; FULL_PARAMETERS] = std::array::from_fn(|k| k);
+        for focal_free in [true, false] {
+            let chart = Chart {
+                centroid: sc.points.iter().sum::<Vector3<f64>>() / sc.points.len() as f64,
+                focal_free,
+                distortion_free: true,
+            };
+            let rc = st.pose.rotation.transpose();
+            let t = chart.centroid_in_camera(&st);
+            for p in &sc.points {
+                let (px, j) = chart.project(&sc.sensor, &st, &rc, &t, p).unwrap();
+                let at = |s: &State| {
+                    let pc = s.pose.inverse_transform_point(p);
+                    project_in_camera(&sc.sensor, &s.intr, &pc).unwrap()
+                };
+                approx::assert_relative_eq!(px, at(&st), epsilon = 1e-9);
+                // With f held, m is not a coordinate (it follows κ).
+                for k in usize::from(!focal_free)..FULL_PARAMETERS {
+                    let h = 1e-6 * (chart.value(&st, k).abs() + 1e-3);
+                    let step = |sign: f64| {
+                        let delta =
+                            SVector::<f64, FULL_PARAMETERS>::from_fn(|r, _| if r == k { sign * h } else { 0.0 });
+                        at(&chart.apply(&st, &idx, &delta).unwrap())
+                    };
+                    let numeric = (step(1.0) - step(-1.0)) / (2.0 * h);
+                    let analytic = j.column(k).into_owned();
+                    let scale = numeric.norm().max(1.0);
+                    assert!(
+                        (numeric - analytic).norm() <= 1e-5 * scale,
+                        "f free {focal_free}, coordinate {k}: numeric {numeric:?} analytic {analytic:?}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// The speed claim behind the chart: on the near-planar bolt LM converges in a few
+    /// iterations from every start (the linear and planar solutions and their flips),
+    /// where steps in (f, T) took 48-82 from the linear starts and did not converge in
+    /// 500 from the flip.
+    #[test]
+    fn lm_converges_in_few_iterations_from_every_start_on_the_bolt() {
+        let o = EstimateOptions::default();
+        let free: Vec<usize> = (0..8).collect();
+        for view in 0..5 {
+            let sc = Scene::paper(view).unwrap();
+            let mut rng = SceneRng::new(1);
+            let noisy = sc.noisy_pixels_uniform(&mut rng, 0.25);
+            let prob = Problem {
+                points: &sc.points,
+                pixels: &noisy,
+                sensor: sc.sensor,
+                loss: RobustLoss::None,
+            };
+            let best = estimate_camera(&sc.points, &noisy, &sc.sensor, &o).unwrap();
+            for m in [LineMethod::Homogeneous, LineMethod::Planar] {
+                let lo = LineOptions {
+                    method: m,
+                    ..Default::default()
+                };
+                let Ok(est) = solve_lines(&sc.points, &noisy, &sc.sensor, &lo) else {
+                    continue;
+                };
+                let st = State {
+                    intr: est.intrinsics,
+                    pose: est.ref_from_camera,
+                };
+                let (x, core) = run_lm(&prob, &free, st, &o.lm).unwrap();
+                assert!(
+                    core.stop.converged() && core.iterations <= 30,
+                    "view {view} {m:?}: {core:?}"
+                );
+                // Both linear starts reach the minimum the multi-start keeps.
+                let final_cost = best.report.unwrap().final_cost;
+                assert!(
+                    core.final_cost <= final_cost * (1.0 + 1e-9),
+                    "view {view} {m:?}: {core:?}"
+                );
+                if let Some(pose) = planar_flip(&x.pose, &sc.points) {
+                    let (_, core) = run_lm(&prob, &free, State { intr: x.intr, pose }, &o.lm).unwrap();
+                    assert!(
+                        core.stop.converged() && core.iterations <= 60,
+                        "view {view} {m:?} flip: {core:?}"
+                    );
+                }
+            }
+        }
     }
 }
