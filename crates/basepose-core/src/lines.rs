@@ -323,9 +323,57 @@ fn pair_constraints(points: &[Vector3<f64>], mm: &[Vector2<f64>]) -> Vec<(Vector
     out
 }
 
-/// Sorted (descending) singular values and the right singular vector of the smallest.
+/// σ_{k−1}/σ₁ above which the eigen-decomposition of MᵀM is trusted for the null vector:
+/// its error is about ε (σ₁/σ_{k−1})² ≤ 1e-10 there. Below it (ill-conditioned or rank
+/// deficient M, where squaring loses the small singular values) the SVD of M decides.
+const NORMAL_EQUATIONS_GAP: f64 = 1e-3;
+
+/// Eigenvalues and eigenvectors (column-major) of MᵀM, on fixed-size matrices (no
+/// allocation inside the decomposition) for the solvers' 9 and 6 columns.
+fn normal_eigen(m: &DMatrix<f64>) -> (Vec<f64>, Vec<f64>) {
+    macro_rules! fixed {
+        ($k:literal) => {{
+            let mut mtm = SMatrix::<f64, $k, $k>::zeros();
+            for row in m.row_iter() {
+                for a in 0..$k {
+                    for b in a..$k {
+                        mtm[(a, b)] += row[a] * row[b];
+                    }
+                }
+            }
+            for a in 0..$k {
+                for b in 0..a {
+                    mtm[(a, b)] = mtm[(b, a)];
+                }
+            }
+            let e = SymmetricEigen::new(mtm);
+            (e.eigenvalues.as_slice().to_vec(), e.eigenvectors.as_slice().to_vec())
+        }};
+    }
+    match m.ncols() {
+        9 => fixed!(9),
+        6 => fixed!(6),
+        _ => {
+            let e = SymmetricEigen::new(m.tr_mul(m));
+            (e.eigenvalues.as_slice().to_vec(), e.eigenvectors.as_slice().to_vec())
+        }
+    }
+}
+
+/// Sorted (descending) singular values and the right singular vector of the smallest:
+/// from the symmetric eigen-decomposition of MᵀM (k×k, far cheaper than the SVD of the
+/// N(N−1)/2 × k matrix M) when M is well conditioned, else from the SVD of M.
 fn smallest_right_singular(m: DMatrix<f64>) -> Result<(Vec<f64>, Vec<f64>)> {
     let cols = m.ncols();
+    let eig = normal_eigen(&m);
+    let mut idx: Vec<usize> = (0..cols).collect();
+    idx.sort_by(|&a, &b| eig.0[b].total_cmp(&eig.0[a]));
+    let sorted: Vec<f64> = idx.iter().map(|&i| eig.0[i].max(0.0).sqrt()).collect();
+    if sorted[cols - 2] > NORMAL_EQUATIONS_GAP * sorted[0] && sorted.iter().all(|v| v.is_finite()) {
+        let last = idx[cols - 1];
+        let v: Vec<f64> = (0..cols).map(|r| eig.1[last * cols + r]).collect();
+        return Ok((sorted, v));
+    }
     let svd = m.svd(false, true);
     let Some(v_t) = svd.v_t else {
         return Err(Error::Degenerate {
