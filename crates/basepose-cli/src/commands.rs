@@ -18,7 +18,10 @@ pub fn parse_joints(text: &str) -> Result<Vec<f64>, Fail> {
     text.split(',')
         .enumerate()
         .map(|(i, t)| {
-            let v: f64 = t.trim().parse().map_err(|_| Fail::usage(format!("--joints: value {i} ({t:?}) is not a number")))?;
+            let v: f64 = t
+                .trim()
+                .parse()
+                .map_err(|_| Fail::usage(format!("--joints: value {i} ({t:?}) is not a number")))?;
             if v.is_finite() {
                 Ok(v)
             } else {
@@ -32,14 +35,19 @@ fn joints_or_config(joints: Option<&str>, cfg: &Config, file: &Path) -> Result<V
     match joints {
         Some(j) => parse_joints(j),
         None => cfg.arm.as_ref().and_then(|a| a.joints.clone()).ok_or_else(|| {
-            Fail::usage(format!("--joints not given and config {} has no arm.joints", file.display()))
+            Fail::usage(format!(
+                "--joints not given and config {} has no arm.joints",
+                file.display()
+            ))
         }),
     }
 }
 
 fn mat_json(p: &Pose) -> serde_json::Value {
     let m = p.to_matrix();
-    json!((0..4).map(|i| (0..4).map(|j| m[(i, j)]).collect::<Vec<_>>()).collect::<Vec<_>>())
+    json!((0..4)
+        .map(|i| (0..4).map(|j| m[(i, j)]).collect::<Vec<_>>())
+        .collect::<Vec<_>>())
 }
 
 /// `basepose solve`.
@@ -57,8 +65,11 @@ pub fn solve(config: &Path, pixels: &Path, format: Format) -> Result<(), Fail> {
             points.len()
         )));
     }
-    let est = basepose_core::solve_lines(&points, &px, &sensor, &cfg.line_options())
-        .processing(format!("solving {} with {}", pixels.display(), config.display()))?;
+    let est = basepose_core::solve_lines(&points, &px, &sensor, &cfg.line_options()).processing(format!(
+        "solving {} with {}",
+        pixels.display(),
+        config.display()
+    ))?;
     let units = cfg.target.units.name();
     match format {
         Format::Json => println!("{}", output::estimate_json(&est, units)),
@@ -71,7 +82,9 @@ pub fn solve(config: &Path, pixels: &Path, format: Format) -> Result<(), Fail> {
 fn locator(cfg: &Config, file: &Path) -> Result<Locator, Fail> {
     let (chain, hand_from_camera) = cfg.arm(file)?;
     let sensor = cfg.sensor().usage(format!("config {}: [camera]", file.display()))?;
-    let intrinsics = cfg.known_intrinsics().usage(format!("config {}: [camera]", file.display()))?;
+    let intrinsics = cfg
+        .known_intrinsics()
+        .usage(format!("config {}: [camera]", file.display()))?;
     let floor = cfg.base.map_or(0.0, |b| b.floor_height);
     let commanded = cfg.base.and_then(|b| b.commanded).map(|[x, y, yaw]| {
         let p = base::pose_from_planar(x, y, yaw);
@@ -91,7 +104,13 @@ fn locator(cfg: &Config, file: &Path) -> Result<Locator, Fail> {
 }
 
 /// `basepose locate`.
-pub fn locate(config: &Path, image: &Path, joints: Option<&str>, annotate: Option<&Path>, format: Format) -> Result<(), Fail> {
+pub fn locate(
+    config: &Path,
+    image: &Path,
+    joints: Option<&str>,
+    annotate: Option<&Path>,
+    format: Format,
+) -> Result<(), Fail> {
     let cfg = Config::load(config)?;
     let loc = locator(&cfg, config)?;
     let q = joints_or_config(joints, &cfg, config)?;
@@ -99,15 +118,22 @@ pub fn locate(config: &Path, image: &Path, joints: Option<&str>, annotate: Optio
     let img = read_image(image).usage(format!("--image {}", image.display()))?;
     let l = loc.locate(&img, &q).processing(format!("image {}", image.display()))?;
     if let Some(path) = annotate {
-        let reproj = camera::project_points(&loc.sensor, &l.camera.intrinsics, &l.camera.ref_from_camera, &loc.target_points)
-            .processing("reprojecting the model")?;
+        let reproj = camera::project_points(
+            &loc.sensor,
+            &l.camera.intrinsics,
+            &l.camera.ref_from_camera,
+            &loc.target_points,
+        )
+        .processing("reprojecting the model")?;
         crate::draw::annotate(&img, &l.vertices, &reproj, loc.sensor.cx, loc.sensor.cy, path)?;
     }
     let (x, y, yaw) = l.planar;
     let (sx, sy, syaw) = l.planar_std;
     match format {
         Format::Json => {
-            let cov: Vec<Vec<f64>> = (0..6).map(|i| (0..6).map(|j| l.base_covariance[(i, j)]).collect()).collect();
+            let cov: Vec<Vec<f64>> = (0..6)
+                .map(|i| (0..6).map(|j| l.base_covariance[(i, j)]).collect())
+                .collect();
             let doc = json!({
                 "image": image.display().to_string(),
                 "ref_from_base": mat_json(&l.ref_from_base),
@@ -122,10 +148,21 @@ pub fn locate(config: &Path, image: &Path, joints: Option<&str>, annotate: Optio
             println!("{doc}");
         }
         Format::Human => {
-            println!("base x, y       {x:.4}, {y:.4} m  (± {sx:.4}, {sy:.4})");
-            println!("base yaw        {:.3} deg (± {:.3})", yaw.to_degrees(), syaw.to_degrees());
+            println!(
+                "base x, y       {x:.4}, {y:.4} m  (± {:.3}, {:.3} mm)",
+                sx * 1e3,
+                sy * 1e3
+            );
+            println!(
+                "base yaw        {:.3} deg (± {:.3})",
+                yaw.to_degrees(),
+                syaw.to_degrees()
+            );
             if let Some((dx, dy, dyaw)) = l.correction {
-                println!("correction      dx {dx:.4} m, dy {dy:.4} m, dyaw {:.3} deg", dyaw.to_degrees());
+                println!(
+                    "correction      dx {dx:.4} m, dy {dy:.4} m, dyaw {:.3} deg",
+                    dyaw.to_degrees()
+                );
             }
             println!(
                 "out of plane    dz {:.4} m, tilt {:.3} deg",
@@ -153,16 +190,30 @@ pub fn render(
     let loc = locator(&cfg, config)?;
     let q = joints_or_config(joints, &cfg, config)?;
     let intr = loc.intrinsics.ok_or_else(|| {
-        Fail::usage(format!("config {}: [camera] needs focal_mm (or K) to render", config.display()))
+        Fail::usage(format!(
+            "config {}: [camera] needs focal_mm (or K) to render",
+            config.display()
+        ))
     })?;
-    let ref_from_base = loc
-        .commanded_ref_from_base
-        .ok_or_else(|| Fail::usage(format!("config {}: [base].commanded is needed to render", config.display())))?;
+    let ref_from_base = loc.commanded_ref_from_base.ok_or_else(|| {
+        Fail::usage(format!(
+            "config {}: [base].commanded is needed to render",
+            config.display()
+        ))
+    })?;
     let ref_from_camera = ref_from_base * loc.chain.base_from_tip(&q).usage("--joints")? * loc.hand_from_camera;
-    let opts = RenderOptions { antialias: Antialias::Exact, noise_sigma: noise, blur_sigma: blur, seed, ..RenderOptions::default() };
+    let opts = RenderOptions {
+        antialias: Antialias::Exact,
+        noise_sigma: noise,
+        blur_sigma: blur,
+        seed,
+        ..RenderOptions::default()
+    };
     let img = render_target(&loc.target_points, &loc.sensor, &intr, &ref_from_camera, &opts).processing("rendering")?;
-    std::fs::write(out, img.to_png().processing("encoding PNG")?).processing(format!("cannot write {}", out.display()))?;
-    let px = camera::project_points(&loc.sensor, &intr, &ref_from_camera, &loc.target_points).processing("projecting")?;
+    std::fs::write(out, img.to_png().processing("encoding PNG")?)
+        .processing(format!("cannot write {}", out.display()))?;
+    let px =
+        camera::project_points(&loc.sensor, &intr, &ref_from_camera, &loc.target_points).processing("projecting")?;
     match format {
         Format::Json => println!(
             "{}",
@@ -193,12 +244,22 @@ pub fn fk(urdf: &Path, base_link: &str, tip: &str, joints: &str, format: Format)
                    "quat_xyzw": quat_xyzw(&p.rotation), "joint_names": chain.joint_names()})
         ),
         Format::Human => {
-            println!("{base_link} → {tip} ({} joints: {})", chain.dof(), chain.joint_names().join(", "));
+            println!(
+                "{base_link} → {tip} ({} joints: {})",
+                chain.dof(),
+                chain.joint_names().join(", ")
+            );
             println!("xyz  {:.6} {:.6} {:.6} m", t.x, t.y, t.z);
             println!("rpy  {r:.6} {pi:.6} {y:.6} rad");
             let m = p.to_matrix();
             for i in 0..4 {
-                println!("  [{:>10.6} {:>10.6} {:>10.6} {:>10.6}]", m[(i, 0)], m[(i, 1)], m[(i, 2)], m[(i, 3)]);
+                println!(
+                    "  [{:>10.6} {:>10.6} {:>10.6} {:>10.6}]",
+                    m[(i, 0)],
+                    m[(i, 1)],
+                    m[(i, 2)],
+                    m[(i, 3)]
+                );
             }
         }
     }

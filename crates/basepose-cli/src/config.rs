@@ -3,10 +3,10 @@
 
 use std::path::{Path, PathBuf};
 
-use basepose_core::{Distortion, Intrinsics, Sensor};
 use basepose_core::kinematics::{examples, SerialChain};
 use basepose_core::rotation::from_rpy;
 use basepose_core::Pose;
+use basepose_core::{Distortion, Intrinsics, Sensor};
 use nalgebra::{Matrix3, Vector3};
 use serde::Deserialize;
 
@@ -287,17 +287,35 @@ impl Config {
     /// field when the config has no arm or no hand-eye transform.
     pub fn arm(&self, file: &Path) -> Result<(SerialChain, Pose), Fail> {
         let ctx = |field: &str| format!("config {}: {field}", file.display());
-        let arm = self.arm.as_ref().ok_or_else(|| Fail::usage(format!("{}: missing [arm] section", ctx("arm"))))?;
+        let arm = self
+            .arm
+            .as_ref()
+            .ok_or_else(|| Fail::usage(format!("{}: missing [arm] section", ctx("arm"))))?;
         let (urdf_text, source, base, tip, camera): (String, String, String, String, Option<String>) =
             match (&arm.builtin, &arm.urdf) {
-                (Some(_), Some(_)) => return Err(Fail::usage(format!("{}: give builtin or urdf, not both", ctx("arm")))),
+                (Some(_), Some(_)) => {
+                    return Err(Fail::usage(format!("{}: give builtin or urdf, not both", ctx("arm"))))
+                }
                 (None, None) => return Err(Fail::usage(format!("{}: needs builtin or urdf", ctx("arm")))),
                 (Some(b), None) => {
                     let (u, bl, hl, cl) = match b.as_str() {
-                        "youbot" => (examples::YOUBOT_URDF, examples::YOUBOT_BASE, examples::YOUBOT_HAND, examples::YOUBOT_CAMERA),
-                        "ur5" => (examples::UR5_URDF, examples::UR5_BASE, examples::UR5_HAND, examples::UR5_CAMERA),
+                        "youbot" => (
+                            examples::YOUBOT_URDF,
+                            examples::YOUBOT_BASE,
+                            examples::YOUBOT_HAND,
+                            examples::YOUBOT_CAMERA,
+                        ),
+                        "ur5" => (
+                            examples::UR5_URDF,
+                            examples::UR5_BASE,
+                            examples::UR5_HAND,
+                            examples::UR5_CAMERA,
+                        ),
                         other => {
-                            return Err(Fail::usage(format!("{}: {other:?} is not one of \"youbot\", \"ur5\"", ctx("arm.builtin"))))
+                            return Err(Fail::usage(format!(
+                                "{}: {other:?} is not one of \"youbot\", \"ur5\"",
+                                ctx("arm.builtin")
+                            )))
                         }
                     };
                     (
@@ -309,9 +327,19 @@ impl Config {
                     )
                 }
                 (None, Some(p)) => {
-                    let text = std::fs::read_to_string(p).usage(format!("{}: cannot read {}", ctx("arm.urdf"), p.display()))?;
-                    let base = arm.base_link.clone().ok_or_else(|| Fail::usage(format!("{}: missing", ctx("arm.base_link"))))?;
-                    let tip = arm.tip_link.clone().ok_or_else(|| Fail::usage(format!("{}: missing", ctx("arm.tip_link"))))?;
+                    let text = std::fs::read_to_string(p).usage(format!(
+                        "{}: cannot read {}",
+                        ctx("arm.urdf"),
+                        p.display()
+                    ))?;
+                    let base = arm
+                        .base_link
+                        .clone()
+                        .ok_or_else(|| Fail::usage(format!("{}: missing", ctx("arm.base_link"))))?;
+                    let tip = arm
+                        .tip_link
+                        .clone()
+                        .ok_or_else(|| Fail::usage(format!("{}: missing", ctx("arm.tip_link"))))?;
                     (text, p.display().to_string(), base, tip, arm.camera_link.clone())
                 }
             };
@@ -322,7 +350,10 @@ impl Config {
                 .and_then(|c| c.base_from_tip(&[]))
                 .usage(format!("{}: camera link {cl:?} below {tip:?}", ctx("arm.camera_link")))?,
             (None, None) => {
-                return Err(Fail::usage(format!("{}: give [hand_eye] or arm.camera_link", ctx("hand_eye"))));
+                return Err(Fail::usage(format!(
+                    "{}: give [hand_eye] or arm.camera_link",
+                    ctx("hand_eye")
+                )));
             }
         };
         Ok((chain, hand_from_camera))

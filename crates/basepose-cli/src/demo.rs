@@ -32,9 +32,20 @@ pub fn run(out: &Path, format: Format) -> Result<(), Fail> {
     std::fs::create_dir_all(out).usage(format!("--out {}: cannot create the directory", out.display()))?;
     let truth = ArmScene::paper_150_youbot().processing("building the demo scene")?;
     let view = &truth.view;
-    let opts = RenderOptions { antialias: Antialias::Exact, noise_sigma: IMAGE_NOISE, seed: 150, ..RenderOptions::default() };
-    let img = render_target(&view.points, &view.sensor, &view.intrinsics, &view.ref_from_camera, &opts)
-        .processing("rendering the bolt")?;
+    let opts = RenderOptions {
+        antialias: Antialias::Exact,
+        noise_sigma: IMAGE_NOISE,
+        seed: 150,
+        ..RenderOptions::default()
+    };
+    let img = render_target(
+        &view.points,
+        &view.sensor,
+        &view.intrinsics,
+        &view.ref_from_camera,
+        &opts,
+    )
+    .processing("rendering the bolt")?;
     // The base was commanded to a pose the wheels missed by SLIP.
     let slip = base::pose_from_planar(SLIP.0, SLIP.1, SLIP.2);
     let commanded = truth.ref_from_base * slip.inverse();
@@ -49,23 +60,45 @@ pub fn run(out: &Path, format: Format) -> Result<(), Fail> {
         floor_height: 0.0,
         detect: DetectOptions::default(),
     };
-    let located = locator.locate(&img, &truth.joints).processing("locating the base in the rendered frame")?;
-    let known = Locator { intrinsics: Some(view.intrinsics), ..locator.clone() }
-        .locate_pixels(&located.vertices, &truth.joints)
-        .processing("locating with known intrinsics")?;
-    let linear = lines::solve_lines(&view.points, &located.vertices, &view.sensor, &lines::LineOptions::default())
-        .processing("linear solve on the detected vertices")?;
+    let located = locator
+        .locate(&img, &truth.joints)
+        .processing("locating the base in the rendered frame")?;
+    let known = Locator {
+        intrinsics: Some(view.intrinsics),
+        ..locator.clone()
+    }
+    .locate_pixels(&located.vertices, &truth.joints)
+    .processing("locating with known intrinsics")?;
+    let linear = lines::solve_lines(
+        &view.points,
+        &located.vertices,
+        &view.sensor,
+        &lines::LineOptions::default(),
+    )
+    .processing("linear solve on the detected vertices")?;
 
     // Errors against the truth.
-    let vertex_rms = (located.vertices.iter().zip(&view.pixels).map(|(a, b)| (a - b).norm_squared()).sum::<f64>()
+    let vertex_rms = (located
+        .vertices
+        .iter()
+        .zip(&view.pixels)
+        .map(|(a, b)| (a - b).norm_squared())
+        .sum::<f64>()
         / view.pixels.len() as f64)
         .sqrt();
     let base_err = |p: &Pose| (p.translation - truth.ref_from_base.translation).norm();
     let linear_base = linear.ref_from_camera * (truth.ref_from_base.inverse() * view.ref_from_camera).inverse();
     // The Cramér-Rao figure of the base position for this setup (f, S free and known).
     let bound = |fix: bool| -> Result<f64, Fail> {
-        let c = crlb(&view.points, &view.sensor, &view.intrinsics, &view.ref_from_camera, VERTEX_SIGMA_PX, fix)
-            .processing("Cramér-Rao bound")?;
+        let c = crlb(
+            &view.points,
+            &view.sensor,
+            &view.intrinsics,
+            &view.ref_from_camera,
+            VERTEX_SIGMA_PX,
+            fix,
+        )
+        .processing("Cramér-Rao bound")?;
         let k = if fix { 0 } else { 2 };
         let pose_block = SMatrix::<f64, 6, 6>::from_fn(|i, j| c[(k + i, k + j)]);
         let j = camera_to_base_jacobian(&view.ref_from_camera, &truth.ref_from_base);
@@ -117,7 +150,9 @@ pub fn run(out: &Path, format: Format) -> Result<(), Fail> {
         Format::Human => {
             let mm = 1000.0;
             println!("basepose demo: the paper's 150° view of the bolt head, youBot-class arm, 768×494 camera");
-            println!("  rendered with {IMAGE_NOISE} grey levels of noise; detected vertex error {vertex_rms:.4} px RMS");
+            println!(
+                "  rendered with {IMAGE_NOISE} grey levels of noise; detected vertex error {vertex_rms:.4} px RMS"
+            );
             println!("                          truth        linear       refined (f, S free)");
             println!(
                 "  focal length (mm)   {:>9.4}    {:>9.4}    {:>9.4} ± {:.4}",
@@ -131,8 +166,9 @@ pub fn run(out: &Path, format: Format) -> Result<(), Fail> {
                 view.intrinsics.scale, linear.intrinsics.scale, located.camera.intrinsics.scale
             );
             println!(
-                "  base x, y (m)       {tx:>7.4}, {ty:.4}                {x:>7.4}, {y:.4} ± {:.4}, {:.4}",
-                located.planar_std.0, located.planar_std.1
+                "  base x, y (m)       {tx:>7.4}, {ty:.4}                {x:>7.4}, {y:.4} (± {:.3}, {:.3} mm)",
+                located.planar_std.0 * mm,
+                located.planar_std.1 * mm
             );
             println!(
                 "  base yaw (deg)      {:>9.3}                  {:>9.3} ± {:.3}",
@@ -157,7 +193,12 @@ pub fn run(out: &Path, format: Format) -> Result<(), Fail> {
                 true_correction.1,
                 true_correction.2.to_degrees()
             );
-            println!("  wrote {} (annotated), {}, {}", png.display(), input_png.display(), json_path.display());
+            println!(
+                "  wrote {} (annotated), {}, {}",
+                png.display(),
+                input_png.display(),
+                json_path.display()
+            );
         }
     }
     Ok(())

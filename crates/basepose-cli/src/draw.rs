@@ -18,7 +18,11 @@ impl Canvas {
     /// A canvas showing a gray image.
     pub fn from_gray(img: &GrayImage) -> Self {
         let rgb = img.data.iter().flat_map(|&g| [g, g, g]).collect();
-        Self { width: img.width, height: img.height, rgb }
+        Self {
+            width: img.width,
+            height: img.height,
+            rgb,
+        }
     }
 
     fn put(&mut self, x: i64, y: i64, c: [u8; 3]) {

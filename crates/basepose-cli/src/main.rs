@@ -114,13 +114,29 @@ fn run(cli: Cli) -> Result<(), Fail> {
     match cli.command {
         Command::Demo { out, format } => demo::run(&out, format),
         Command::Solve { config, pixels, format } => commands::solve(&config, &pixels, format),
-        Command::Locate { config, image, joints, annotate, format } => {
-            commands::locate(&config, &image, joints.as_deref(), annotate.as_deref(), format)
-        }
-        Command::Render { config, joints, out, noise, blur, seed, format } => {
-            commands::render(&config, joints.as_deref(), &out, noise, blur, seed, format)
-        }
-        Command::Fk { urdf, base, tip, joints, format } => commands::fk(&urdf, &base, &tip, &joints, format),
+        Command::Locate {
+            config,
+            image,
+            joints,
+            annotate,
+            format,
+        } => commands::locate(&config, &image, joints.as_deref(), annotate.as_deref(), format),
+        Command::Render {
+            config,
+            joints,
+            out,
+            noise,
+            blur,
+            seed,
+            format,
+        } => commands::render(&config, joints.as_deref(), &out, noise, blur, seed, format),
+        Command::Fk {
+            urdf,
+            base,
+            tip,
+            joints,
+            format,
+        } => commands::fk(&urdf, &base, &tip, &joints, format),
     }
 }
 

@@ -65,21 +65,46 @@ pub fn estimate_table(est: &CameraEstimate, units: &str) -> String {
     let t = p.translation;
     let [a, b, g] = euler_zyz(&p.rotation).map(f64::to_degrees);
     let o = &est.observability;
+    let std = est.std();
+    let pm = |i: usize| {
+        std.map_or(String::new(), |s| {
+            if s[i] > 0.0 {
+                format!(" ± {:.4}", s[i])
+            } else {
+                " (fixed)".into()
+            }
+        })
+    };
     let mut s = String::new();
-    s += &format!("method            {}\n", est.method.name());
-    s += &format!("focal length      {:.4} mm\n", est.intrinsics.focal_mm);
-    s += &format!("scale factor S    {:.5}\n", est.intrinsics.scale);
+    match &est.report {
+        Some(r) => {
+            s += &format!(
+                "estimate          refined ({} start, {} iterations, {})\n",
+                r.start.name(),
+                r.iterations,
+                r.stop.name()
+            )
+        }
+        None => s += &format!("estimate          linear ({})\n", est.method.name()),
+    }
+    s += &format!("focal length      {:.4} mm{}\n", est.intrinsics.focal_mm, pm(0));
+    s += &format!("scale factor S    {:.5}{}\n", est.intrinsics.scale, pm(1));
     s += &format!("camera centre     ({:.4}, {:.4}, {:.4}) {units}\n", t.x, t.y, t.z);
     s += &format!("Z-Y-Z angles      ({a:.3}, {b:.3}, {g:.3}) deg\n");
     s += &format!("reprojection RMS  {:.4} px\n", est.rms_px);
-    s += &format!(
-        "f observability   ±{:.2} % per px of noise{}\n",
-        100.0 * o.focal_rel_std_per_px,
-        if o.poorly_determined {
-            "  (poorly determined from this view: fix f and S, or use more views)"
-        } else {
-            ""
-        }
-    );
+    if est.estimated[0] || est.report.is_none() {
+        s += &format!(
+            "f observability   ±{:.2} % per px of noise{}\n",
+            100.0 * o.focal_rel_std_per_px,
+            if o.poorly_determined {
+                "  (poorly determined from this view: fix f and S, or use more views)"
+            } else {
+                ""
+            }
+        );
+    }
+    if est.unobservable {
+        s += "warning           some direction is not determined by this view (huge variance)\n";
+    }
     s
 }

@@ -145,3 +145,175 @@ fn processing_errors_exit_1() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("need at least 6, got 5"), "{err}");
 }
+
+fn json_of(out: &Output) -> serde_json::Value {
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("one JSON document")
+}
+
+fn out_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("basepose-cli-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).expect("dir");
+    d
+}
+
+#[test]
+fn demo_runs_on_defaults_and_is_near_the_bound() {
+    let dir = out_dir("demo");
+    let v = json_of(&basepose(&["demo", "--out", dir.to_str().unwrap(), "--format", "json"]));
+    let r = &v["refined"];
+    let err = r["base_position_error_m"].as_f64().unwrap();
+    let bound = r["crlb_base_position_m"].as_f64().unwrap();
+    assert!(err <= 3.0 * bound, "base error {err} vs Cramér-Rao {bound}");
+    let linear = v["linear"]["base_position_error_m"].as_f64().unwrap();
+    assert!(err < linear, "refined {err} should beat linear {linear}");
+    // The planar correction matches the simulated slip's correction.
+    let (m, t) = (&r["correction"], &v["truth"]["correction"]);
+    for k in 0..3 {
+        assert!(
+            (m[k].as_f64().unwrap() - t[k].as_f64().unwrap()).abs() < 1e-3,
+            "{m} vs {t}"
+        );
+    }
+    let png = image::open(dir.join("demo.png")).expect("annotated png");
+    assert_eq!((png.width(), png.height()), (768, 494));
+    assert!(dir.join("demo.json").exists());
+    // The human table runs too.
+    let out = basepose(&["demo", "--out", dir.to_str().unwrap()]);
+    assert!(out.status.success() && String::from_utf8_lossy(&out.stdout).contains("Cramér-Rao"));
+}
+
+#[test]
+fn render_then_locate_recovers_the_commanded_base() {
+    let dir = out_dir("locate");
+    let img = dir.join("r.png");
+    let ann = dir.join("ann.png");
+    let r = json_of(&basepose(&[
+        "render",
+        "--config",
+        "examples/youbot_paper.toml",
+        "-o",
+        img.to_str().unwrap(),
+        "--format",
+        "json",
+    ]));
+    assert_eq!(r["vertices"].as_array().unwrap().len(), 6);
+    let v = json_of(&basepose(&[
+        "locate",
+        "--config",
+        "examples/youbot_paper.toml",
+        "--image",
+        img.to_str().unwrap(),
+        "--annotate",
+        ann.to_str().unwrap(),
+        "--format",
+        "json",
+    ]));
+    let p = &v["planar"];
+    let want = [0.09014468484287141, -0.38048536086517165, -2.9983641795714817];
+    for k in 0..3 {
+        assert!((p[k].as_f64().unwrap() - want[k]).abs() < 5e-4, "{p}");
+    }
+    let c = &v["correction"];
+    assert!(c[0].as_f64().unwrap().abs() < 5e-4 && c[1].as_f64().unwrap().abs() < 5e-4);
+    assert_eq!(v["base_covariance"].as_array().unwrap().len(), 6);
+    let png = image::open(&ann).expect("annotated");
+    assert_eq!((png.width(), png.height()), (768, 494));
+}
+
+#[test]
+fn fk_matches_the_library() {
+    let urdf = "crates/basepose-core/data/robots/ur5.urdf";
+    let v = json_of(&basepose(&[
+        "fk",
+        "--urdf",
+        urdf,
+        "--base",
+        "base_footprint",
+        "--tip",
+        "tool0",
+        "--joints",
+        "0.1,-1.2,0.5,0.3,-0.4,2",
+        "--format",
+        "json",
+    ]));
+    let chain =
+        basepose_core::kinematics::SerialChain::from_urdf_file(root().join(urdf), "base_footprint", "tool0").unwrap();
+    let p = chain.base_from_tip(&[0.1, -1.2, 0.5, 0.3, -0.4, 2.0]).unwrap();
+    for k in 0..3 {
+        assert!((v["xyz"][k].as_f64().unwrap() - p.translation[k]).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn locate_and_fk_bad_input() {
+    let dir = out_dir("bad");
+    let garbage = dir.join("garbage.png");
+    std::fs::write(&garbage, b"\x89PNG\r\n\x1a\nnot really").unwrap();
+    let out = basepose(&[
+        "locate",
+        "--config",
+        "examples/youbot_paper.toml",
+        "--image",
+        garbage.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("garbage.png"));
+    let out = basepose(&[
+        "locate",
+        "--config",
+        "examples/youbot_paper.toml",
+        "--image",
+        "nope.png",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let out = basepose(&[
+        "locate",
+        "--config",
+        "examples/youbot_paper.toml",
+        "--image",
+        garbage.to_str().unwrap(),
+        "--joints",
+        "1,2",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("5 moving joints"));
+    let blank = dir.join("blank.png");
+    image::save_buffer(&blank, &vec![30u8; 768 * 494], 768, 494, image::ExtendedColorType::L8).unwrap();
+    let out = basepose(&[
+        "locate",
+        "--config",
+        "examples/youbot_paper.toml",
+        "--image",
+        blank.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("blank.png"));
+    let cfg = std::fs::read_to_string(root().join("examples/youbot_paper.toml")).unwrap();
+    let bad = tmp(
+        "arm.toml",
+        &cfg.replace("builtin = \"youbot\"", "builtin = \"youbot\"\nreach = 3"),
+    );
+    let out = basepose(&[
+        "locate",
+        "--config",
+        bad.to_str().unwrap(),
+        "--image",
+        blank.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("reach"));
+    let out = basepose(&[
+        "fk",
+        "--urdf",
+        "crates/basepose-core/data/robots/ur5.urdf",
+        "--base",
+        "base_footprint",
+        "--tip",
+        "nope",
+        "--joints",
+        "0",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("nope"));
+}
