@@ -225,7 +225,7 @@ pub enum Error {
     /// Image bytes or a file could not be decoded.
     #[error("{source_name}: cannot decode the image: {message}")]
     ImageDecode {
-        /// File name, or "<bytes>".
+        /// File name, or `<bytes>` for data in memory.
         source_name: String,
         /// What the decoder said.
         message: String,

@@ -44,7 +44,7 @@
 //! # Correspondence ([`match_vertices`])
 //! The cyclic order is fixed by the outline; the start and direction are not. Every one of
 //! the N rotations × 2 directions is passed to a camera estimator (a parameter; the linear
-//! [`solve_lines`](crate::lines::solve_lines) by default via [`lines_estimator`]) and the
+//! [`crate::lines::solve_lines`] by default via [`lines_estimator`]) and the
 //! labelling with the lowest reprojection RMS is kept. Labellings whose cost ties with the
 //! best (a symmetric target) are resolved by a pose prior when given, and reported.
 

@@ -13,7 +13,7 @@
 //! Jacobian; example robots in [`kinematics::examples`], whose URDF files live in
 //! `crates/basepose-core/data/robots/`), [`base`] (the base pose from the camera pose and
 //! the arm, planar correction), [`refine`] (maximum-likelihood estimate, covariance),
-//! [`crlb`] (Cramér-Rao bound), [`render`] and [`hexagon`] (synthetic images and
+//! [`crlb`](mod@crlb) (Cramér-Rao bound), [`render`] and [`hexagon`] (synthetic images and
 //! sub-pixel detection), [`scene`] (synthetic scenes for tests, benches and the demo).
 #![deny(missing_docs)]
 
