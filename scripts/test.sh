@@ -28,8 +28,8 @@ step "build the extension into .venv (maturin develop)"
 VIRTUAL_ENV="$PWD/.venv" PATH="$PWD/.venv/bin:$PATH" \
   .venv/bin/maturin develop --quiet -m crates/basepose-py/Cargo.toml
 
-step "pytest"
-.venv/bin/python -m pytest -q crates/basepose-py/tests
-
 step "stubs checked against the built module (mypy.stubtest)"
 .venv/bin/python -m mypy.stubtest basepose._basepose --allowlist crates/basepose-py/stubtest-allowlist.txt
+
+step "pytest"
+.venv/bin/python -m pytest -q crates/basepose-py/tests
