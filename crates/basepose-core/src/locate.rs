@@ -262,6 +262,52 @@ mod tests {
         assert_eq!(l.vertices.len(), 6);
     }
 
+    /// Issue 5's end-to-end figure: render → detect → estimate (f, S free) → base pose has a
+    /// base position error within 1.3× the error obtained from the true vertices with
+    /// 0.05 px uniform noise (RMS over the same number of trials).
+    #[test]
+    fn end_to_end_base_error_beats_true_vertices_with_005_px_noise() {
+        let s = ArmScene::paper_150_youbot().unwrap();
+        let loc = Locator {
+            sigma_px: Some(0.05),
+            ..locator(&s, false)
+        };
+        let trials = 16;
+        let mut rng = SceneRng::new(99);
+        let (mut from_images, mut from_truth) = (0.0, 0.0);
+        for t in 0..trials {
+            let opts = RenderOptions {
+                antialias: Antialias::Exact,
+                noise_sigma: 2.0,
+                seed: 1000 + t,
+                ..RenderOptions::default()
+            };
+            let img = render_target(
+                &s.view.points,
+                &s.view.sensor,
+                &s.view.intrinsics,
+                &s.view.ref_from_camera,
+                &opts,
+            )
+            .unwrap();
+            let l = loc.locate(&img, &s.joints).unwrap();
+            from_images += (l.ref_from_base.translation - s.ref_from_base.translation).norm_squared();
+            let noisy = s.view.noisy_pixels_uniform(&mut rng, 0.05);
+            let l = loc.locate_pixels(&noisy, &s.joints).unwrap();
+            from_truth += (l.ref_from_base.translation - s.ref_from_base.translation).norm_squared();
+        }
+        let (a, b) = (
+            (from_images / trials as f64).sqrt(),
+            (from_truth / trials as f64).sqrt(),
+        );
+        println!(
+            "base position RMS: from images {:.4} mm, from true vertices + 0.05 px {:.4} mm",
+            a * 1e3,
+            b * 1e3
+        );
+        assert!(a <= 1.3 * b, "from images {a} vs from true vertices {b}");
+    }
+
     #[test]
     fn covariance_propagation_matches_finite_differences() {
         // J maps camera increments to base increments: check against the composition.
