@@ -74,9 +74,16 @@ pub fn crlb(
     }
     let (unit, _) = unit_covariance(&jtj, &estimated);
     let off = 8 - p;
-    Ok(DMatrix::from_fn(p, p, |i, j| {
-        unit[(i + off, j + off)] * sigma_px * sigma_px
-    }))
+    let cov = DMatrix::from_fn(p, p, |i, j| unit[(i + off, j + off)] * sigma_px * sigma_px);
+    // Extreme inputs (f or S near the float range) overflow the Fisher matrix: refuse them
+    // rather than hand back NaN.
+    if let Some(bad) = cov.iter().find(|v| !v.is_finite()) {
+        return Err(Error::Degenerate {
+            what: "Cramér-Rao bound",
+            reason: format!("the Fisher information overflowed ({bad}); check focal_mm, scale and the pose"),
+        });
+    }
+    Ok(cov)
 }
 
 /// A covariance (8×8 over (f, S, δθ, T) or 6×6 over (δθ, T)) summarised as the figures
@@ -217,5 +224,14 @@ mod tests {
         // Pose-only stays well determined.
         let p = crlb(&flat, &sc.sensor, &sc.intrinsics, &sc.ref_from_camera, 0.25, true).unwrap();
         assert!(p[(3, 3)].sqrt() < 1.0);
+    }
+
+    #[test]
+    fn overflowing_intrinsics_are_an_error_not_nan() {
+        // Found by the Python hypothesis tests: S = 5e151 returned an all-NaN matrix.
+        let sc = crate::scene::Scene::paper_150().unwrap();
+        let intr = Intrinsics::new(1.0, 5.235486870666969e151).unwrap();
+        let r = crlb(&sc.points, &sc.sensor, &intr, &sc.ref_from_camera, 1.0, false);
+        assert!(matches!(r, Err(Error::Degenerate { .. })), "{r:?}");
     }
 }

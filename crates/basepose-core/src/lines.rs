@@ -33,6 +33,31 @@ use crate::rotation::nearest_rotation;
 /// Minimum number of points for the line-plane solver (SPEC §3.1).
 pub const MIN_POINTS: usize = 6;
 
+/// Largest accepted |coordinate| of a target point: any length unit from µm to km fits,
+/// while squares of the coordinates stay far from overflow.
+pub const MAX_COORDINATE: f64 = 1e12;
+/// Largest accepted |pixel coordinate|: far outside any real image, small enough that the
+/// products in the line equations stay finite.
+pub const MAX_PIXEL: f64 = 1e7;
+
+/// Rejects values whose magnitude exceeds `limit`, naming the argument and the index.
+fn check_magnitude<'a>(argument: &'static str, values: impl Iterator<Item = &'a f64>, limit: f64) -> Result<()> {
+    for v in values {
+        if v.abs() > limit {
+            return Err(Error::InvalidValue {
+                argument,
+                value: *v,
+                reason: if limit == MAX_PIXEL {
+                    "pixel coordinates beyond ±1e7 px are not from an image"
+                } else {
+                    "coordinates beyond ±1e12 are out of range; use a larger length unit"
+                },
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Which linear form to solve.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum LineMethod {
@@ -261,6 +286,8 @@ pub(crate) fn validate_correspondences_min(
     }
     check_finite("object_points", points.iter().flat_map(|p| p.iter()))?;
     check_finite("pixels", pixels.iter().flat_map(|p| p.iter()))?;
+    check_magnitude("object_points", points.iter().flat_map(|p| p.iter()), MAX_COORDINATE)?;
+    check_magnitude("pixels", pixels.iter().flat_map(|p| p.iter()), MAX_PIXEL)?;
     let (_, ext, _) = principal_axes(points);
     let size = ext[0];
     if size == 0.0 {
@@ -364,6 +391,13 @@ fn normal_eigen(m: &DMatrix<f64>) -> (Vec<f64>, Vec<f64>) {
 /// from the symmetric eigen-decomposition of MᵀM (k×k, far cheaper than the SVD of the
 /// N(N−1)/2 × k matrix M) when M is well conditioned, else from the SVD of M.
 fn smallest_right_singular(m: DMatrix<f64>) -> Result<(Vec<f64>, Vec<f64>)> {
+    // nalgebra's eigen/SVD iterations may not terminate on NaN/inf: never hand them one.
+    if !m.iter().all(|v| v.is_finite()) {
+        return Err(Error::Degenerate {
+            what: "line-plane solver",
+            reason: "the constraint matrix is not finite (extreme coordinates)".into(),
+        });
+    }
     let cols = m.ncols();
     let eig = normal_eigen(&m);
     let mut idx: Vec<usize> = (0..cols).collect();
@@ -842,6 +876,27 @@ mod tests {
         let scene = Scene::new(Sensor::paper(), Intrinsics::new(12.0, 1.04).unwrap(), pose, pts).unwrap();
         let err = solve_lines(&scene.points, &scene.pixels, &scene.sensor, &LineOptions::default()).unwrap_err();
         assert!(err.to_string().contains("critical configuration"), "{err}");
+    }
+
+    #[test]
+    fn huge_coordinates_are_refused_not_hung_on() {
+        // Found by the Python hypothesis tests: pixels near 1e300 made the eigen solver spin.
+        let scene = Scene::paper_150().unwrap();
+        let huge: Vec<Vector2<f64>> = scene.pixels.iter().map(|p| p * 1e300).collect();
+        let err = solve_lines(&scene.points, &huge, &scene.sensor, &LineOptions::default()).unwrap_err();
+        assert!(matches!(err, Error::InvalidValue { argument: "pixels", .. }), "{err}");
+        let far: Vec<Vector3<f64>> = scene.points.iter().map(|p| p * 1e13).collect();
+        let err = solve_lines(&far, &scene.pixels, &scene.sensor, &LineOptions::default()).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                Error::InvalidValue {
+                    argument: "object_points",
+                    ..
+                }
+            ),
+            "{err}"
+        );
     }
 
     #[test]
