@@ -323,9 +323,57 @@ fn pair_constraints(points: &[Vector3<f64>], mm: &[Vector2<f64>]) -> Vec<(Vector
     out
 }
 
-/// Sorted (descending) singular values and the right singular vector of the smallest.
+/// σ_{k−1}/σ₁ above which the eigen-decomposition of MᵀM is trusted for the null vector:
+/// its error is about ε (σ₁/σ_{k−1})² ≤ 1e-10 there. Below it (ill-conditioned or rank
+/// deficient M, where squaring loses the small singular values) the SVD of M decides.
+const NORMAL_EQUATIONS_GAP: f64 = 1e-3;
+
+/// Eigenvalues and eigenvectors (column-major) of MᵀM, on fixed-size matrices (no
+/// allocation inside the decomposition) for the solvers' 9 and 6 columns.
+fn normal_eigen(m: &DMatrix<f64>) -> (Vec<f64>, Vec<f64>) {
+    macro_rules! fixed {
+        ($k:literal) => {{
+            let mut mtm = SMatrix::<f64, $k, $k>::zeros();
+            for row in m.row_iter() {
+                for a in 0..$k {
+                    for b in a..$k {
+                        mtm[(a, b)] += row[a] * row[b];
+                    }
+                }
+            }
+            for a in 0..$k {
+                for b in 0..a {
+                    mtm[(a, b)] = mtm[(b, a)];
+                }
+            }
+            let e = SymmetricEigen::new(mtm);
+            (e.eigenvalues.as_slice().to_vec(), e.eigenvectors.as_slice().to_vec())
+        }};
+    }
+    match m.ncols() {
+        9 => fixed!(9),
+        6 => fixed!(6),
+        _ => {
+            let e = SymmetricEigen::new(m.tr_mul(m));
+            (e.eigenvalues.as_slice().to_vec(), e.eigenvectors.as_slice().to_vec())
+        }
+    }
+}
+
+/// Sorted (descending) singular values and the right singular vector of the smallest:
+/// from the symmetric eigen-decomposition of MᵀM (k×k, far cheaper than the SVD of the
+/// N(N−1)/2 × k matrix M) when M is well conditioned, else from the SVD of M.
 fn smallest_right_singular(m: DMatrix<f64>) -> Result<(Vec<f64>, Vec<f64>)> {
     let cols = m.ncols();
+    let eig = normal_eigen(&m);
+    let mut idx: Vec<usize> = (0..cols).collect();
+    idx.sort_by(|&a, &b| eig.0[b].total_cmp(&eig.0[a]));
+    let sorted: Vec<f64> = idx.iter().map(|&i| eig.0[i].max(0.0).sqrt()).collect();
+    if sorted[cols - 2] > NORMAL_EQUATIONS_GAP * sorted[0] && sorted.iter().all(|v| v.is_finite()) {
+        let last = idx[cols - 1];
+        let v: Vec<f64> = (0..cols).map(|r| eig.1[last * cols + r]).collect();
+        return Ok((sorted, v));
+    }
     let svd = m.svd(false, true);
     let Some(v_t) = svd.v_t else {
         return Err(Error::Degenerate {
@@ -488,6 +536,58 @@ pub fn solve_lines(
     options: &LineOptions,
 ) -> Result<CameraEstimate> {
     validate_correspondences(object_points, pixels, options.collinear_threshold)?;
+    let lin = linear_solution(object_points, pixels, sensor, options)?;
+    let rms_px = rms_reprojection(sensor, &lin.intrinsics, &lin.ref_from_camera, object_points, pixels)?;
+    let observability = observability(
+        sensor,
+        &lin.intrinsics,
+        &lin.ref_from_camera,
+        object_points,
+        lin.planar_condition,
+        options.focal_flag_per_px,
+    );
+    Ok(CameraEstimate {
+        intrinsics: lin.intrinsics,
+        ref_from_camera: lin.ref_from_camera,
+        rms_px,
+        singular_values: lin.singular_values,
+        method: lin.method,
+        observability,
+        covariance: None,
+        full_covariance: None,
+        estimated: [
+            true, true, true, true, true, true, true, true, false, false, false, false, false,
+        ],
+        sigma_px_used: None,
+        unobservable: false,
+        report: None,
+    })
+}
+
+/// The bare linear solution (no reprojection RMS, no observability): what
+/// [`solve_lines`] returns before its diagnostics, and the start of the refinement.
+#[derive(Debug, Clone)]
+pub(crate) struct LinearSolution {
+    /// f and S (no distortion).
+    pub(crate) intrinsics: Intrinsics,
+    /// The pose `ref_from_camera`.
+    pub(crate) ref_from_camera: Pose,
+    /// Singular values of the constraint matrix, descending.
+    pub(crate) singular_values: Vec<f64>,
+    /// The form used.
+    pub(crate) method: LineMethod,
+    /// The planar variant's condition number.
+    pub(crate) planar_condition: Option<f64>,
+}
+
+/// [`solve_lines`] on correspondences that were already validated, without the
+/// diagnostics (so the refinement's starts do not pay for them).
+pub(crate) fn linear_solution(
+    object_points: &[Vector3<f64>],
+    pixels: &[Vector2<f64>],
+    sensor: &Sensor,
+    options: &LineOptions,
+) -> Result<LinearSolution> {
     let mm: Vec<Vector2<f64>> = pixels.iter().map(|p| sensor.pixel_to_mm(p)).collect();
     // Normalise the sensor coordinates so the three entries of L are of one magnitude;
     // the focal length comes out in these units and is scaled back.
@@ -553,61 +653,27 @@ pub fn solve_lines(
     let (s, f_n, r) = recover_from_w(&w)?;
     let f = f_n * norm;
     let t = solve_translation(object_points, &mm, &r, f, s)?;
-    finish(
-        object_points,
-        pixels,
-        sensor,
-        options,
-        f,
-        s,
-        Pose::new(r, t),
-        sv,
-        method,
-        None,
-    )
+    finish(f, s, Pose::new(r, t), sv, method, None)
 }
 
-#[allow(clippy::too_many_arguments)]
 fn finish(
-    points: &[Vector3<f64>],
-    pixels: &[Vector2<f64>],
-    sensor: &Sensor,
-    options: &LineOptions,
     f: f64,
     s: f64,
     pose: Pose,
     singular_values: Vec<f64>,
     method: LineMethod,
     planar_condition: Option<f64>,
-) -> Result<CameraEstimate> {
+) -> Result<LinearSolution> {
     let intrinsics = Intrinsics::new(f, s).map_err(|_| Error::Degenerate {
         what: "line-plane solver",
         reason: format!("recovered f = {f:.6e} mm, S = {s:.6e} are not usable"),
     })?;
-    let rms_px = rms_reprojection(sensor, &intrinsics, &pose, points, pixels)?;
-    let observability = observability(
-        sensor,
-        &intrinsics,
-        &pose,
-        points,
-        planar_condition,
-        options.focal_flag_per_px,
-    );
-    Ok(CameraEstimate {
+    Ok(LinearSolution {
         intrinsics,
         ref_from_camera: pose,
-        rms_px,
         singular_values,
         method,
-        observability,
-        covariance: None,
-        full_covariance: None,
-        estimated: [
-            true, true, true, true, true, true, true, true, false, false, false, false, false,
-        ],
-        sigma_px_used: None,
-        unobservable: false,
-        report: None,
+        planar_condition,
     })
 }
 
@@ -620,7 +686,7 @@ fn solve_planar(
     norm: f64,
     sensor: &Sensor,
     options: &LineOptions,
-) -> Result<CameraEstimate> {
+) -> Result<LinearSolution> {
     let (c, _, q) = principal_axes(points);
     let local: Vec<Vector3<f64>> = points.iter().map(|p| q.transpose() * (p - c)).collect();
     let cons = pair_constraints(&local, mm_n);
@@ -694,18 +760,7 @@ fn solve_planar(
         }
     }
     match best {
-        Some((_, pose)) => finish(
-            points,
-            pixels,
-            sensor,
-            options,
-            f,
-            s,
-            pose,
-            sv,
-            LineMethod::Planar,
-            Some(condition),
-        ),
+        Some((_, pose)) => finish(f, s, pose, sv, LineMethod::Planar, Some(condition)),
         None => Err(last_err.unwrap_or(Error::Degenerate {
             what: "planar line-plane solver",
             reason: "no candidate".into(),
