@@ -127,6 +127,8 @@ def time_per_call(run_all, n_calls: int, repeat: int = 7, min_seconds: float = 0
 def fmt_time(seconds: float) -> str:
     if seconds != seconds:
         return "–"
+    if seconds < 0:
+        return "−" + fmt_time(-seconds)
     if seconds < 1e-6:
         return f"{seconds * 1e9:.0f} ns"
     if seconds < 1e-3:
@@ -678,9 +680,34 @@ def read_criterion(directory: Path) -> dict[str, float]:
     return out
 
 
+class SceneRng:
+    """The Rust scene generator's SplitMix64 (`basepose::scene::SceneRng`), bit for bit, so
+    that Python times the very input the criterion benches time."""
+
+    MASK = (1 << 64) - 1
+
+    def __init__(self, seed: int) -> None:
+        self.state = seed ^ 0x9E3779B97F4A7C15
+
+    def next_u64(self) -> int:
+        self.state = (self.state + 0x9E3779B97F4A7C15) & self.MASK
+        z = self.state
+        z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & self.MASK
+        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & self.MASK
+        return z ^ (z >> 31)
+
+    def range(self, lo: float, hi: float) -> float:
+        return lo + (hi - lo) * ((self.next_u64() >> 11) * (1.0 / (1 << 53)))
+
+    def noisy_pixels_uniform(self, pixels: np.ndarray, sigma_px: float) -> np.ndarray:
+        h = sigma_px * math.sqrt(3.0)
+        return np.array([[p[0] + self.range(-h, h), p[1] + self.range(-h, h)] for p in pixels])
+
+
 def run_overhead(sc: Scenes, n_batch: int):
     v150 = sc.views[1]
-    px = v150["noisy"][0]
+    # benches/estimate.rs: Scene::paper_150(), SceneRng::new(1), noisy_pixels_uniform(0.25).
+    px = SceneRng(1).noisy_pixels_uniform(v150["pixels"], SIGMA_PX)
     res = {
         "solve_lines": time_per_call(lambda: bp.solve_lines(sc.points, px, sc.sensor), 1, min_seconds=0.3),
         "estimate_camera": time_per_call(lambda: bp.estimate_camera(sc.points, px, sc.sensor), 1, min_seconds=0.3),
@@ -726,6 +753,11 @@ def versions() -> list[tuple[str, str]]:
                 break
     except OSError:
         pass
+    try:
+        load = Path("/proc/loadavg").read_text().split()[:3]
+        load = f"load average {' / '.join(load)} (1 / 5 / 15 min) when the comparison started"
+    except OSError:
+        load = ""
     return [
         ("Python", platform.python_version()),
         ("numpy", np.__version__),
@@ -735,7 +767,7 @@ def versions() -> list[tuple[str, str]]:
         ("basepose", bp.__version__),
         ("rustc", cmd(["rustc", "--version"])),
         ("git commit", cmd(["git", "rev-parse", "--short", "HEAD"])),
-        ("machine", f"{cmd(['nproc'])} cores (nproc), {cpu}, {platform.system()} {platform.machine()}"),
+        ("machine", f"{cmd(['nproc'])} cores (nproc), {cpu}, {platform.system()} {platform.machine()}; {load}"),
     ]
 
 
@@ -762,6 +794,7 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=2024)
     args = ap.parse_args()
 
+    env = versions()  # before the work, so the load average is the machine's, not ours
     sc = Scenes(args.trials, args.seed)
     timing_per_view = min(40, args.trials)
     log = lambda msg: print(f"[compare] {msg}", file=sys.stderr, flush=True)  # noqa: E731
@@ -783,7 +816,7 @@ def main() -> int:
 
     md = []
     md.append("## Environment\n")
-    md.append(table(["", "version"], [[a, f"`{b}`"] for a, b in versions()]))
+    md.append(table(["", "version"], [[a, f"`{b}`"] for a, b in env]))
     md.append(
         f"\nNoise: uniform, σ = {SIGMA_PX} px per coordinate (half-width {SIGMA_PX * math.sqrt(3):.3f} px), "
         f"{args.trials} trials per view, the same noisy pixels for every method. RMS errors are over the "
@@ -912,7 +945,9 @@ def main() -> int:
     rust_fk = crit.get("fk/ur5_6dof", float("nan"))
     rows.append(["`chain.fk` (UR5)", fmt_time(fk["bp_fk"]), fmt_time(rust_fk),
                  fmt_time(fk["bp_fk"] - rust_fk) if rust_fk == rust_fk else "–"])
-    md.append("150° view, the same input as the Rust criterion bench:\n")
+    md.append("150° view, the same input as the Rust criterion bench (its SplitMix64 noise, seed 1, and "
+              "the same rendered frame), so the difference is the cost of crossing into Python "
+              "(argument conversion, result objects) plus timing noise:\n")
     md.append(table(["call", "Python", "Rust (criterion median)", "overhead"], rows))
     md.append(f"\n`estimate_camera_batch` on {ov['n_batch']:,} frames (150° view, f and S free):\n")
     md.append(table(["method", "per frame", "whole batch", "× batch"], [
