@@ -124,6 +124,21 @@ def time_per_call(run_all, n_calls: int, repeat: int = 7, min_seconds: float = 0
     return median(times) / (passes * n_calls)
 
 
+def time_interleaved(runs: dict, n_calls: int, repeat: int = 7, min_seconds: float = 0.15) -> dict:
+    """Median seconds per call of several methods, their repeats interleaved (A B C A B C
+    ...) so that a change of load on the shared machine hits every method alike and the
+    ratios stay fair. `runs`: name -> function making `n_calls` calls."""
+    passes = {}
+    for name, run_all in runs.items():
+        first = timeit.timeit(run_all, number=1)
+        passes[name] = max(1, int(min_seconds / max(first, 1e-9)))
+    samples = {name: [] for name in runs}
+    for _ in range(repeat):
+        for name, run_all in runs.items():
+            samples[name].append(timeit.timeit(run_all, number=passes[name]) / (passes[name] * n_calls))
+    return {name: median(v) for name, v in samples.items()}
+
+
 def fmt_time(seconds: float) -> str:
     if seconds != seconds:
         return "–"
@@ -312,6 +327,19 @@ def check_exact_unknown(sc: Scenes) -> list[str]:
     return notes
 
 
+def runner(method, sc: Scenes, inputs):
+    """A function that calls `method` on every input (a raising input still costs its time)."""
+
+    def run_all():
+        for px in inputs:
+            try:
+                method(sc, px)
+            except Exception:
+                pass
+
+    return run_all
+
+
 def run_unknown(sc: Scenes, timing_per_view: int):
     per_view = {}
     pooled = {name: Errors() for name, _ in UNKNOWN_METHODS}
@@ -333,17 +361,7 @@ def run_unknown(sc: Scenes, timing_per_view: int):
             100.0 * math.sqrt(cov[1, 1]) / S_TRUE,
         )
     inputs = sc.timing_inputs(timing_per_view)
-    times = {}
-    for name, method in UNKNOWN_METHODS:
-
-        def run_all(method=method):
-            for px in inputs:
-                try:
-                    method(sc, px)
-                except Exception:
-                    pass
-
-        times[name] = time_per_call(run_all, len(inputs))
+    times = time_interleaved({name: runner(method, sc, inputs) for name, method in UNKNOWN_METHODS}, len(inputs))
     return per_view, pooled, crlb, times
 
 
@@ -434,17 +452,7 @@ def run_known(sc: Scenes, timing_per_view: int):
             100.0 * math.sqrt(np.trace(cov[3:6, 3:6])) / t_norm,
         )
     inputs = sc.timing_inputs(timing_per_view)
-    times = {}
-    for name, method in KNOWN_METHODS:
-
-        def run_all(method=method):
-            for px in inputs:
-                try:
-                    method(sc, px)
-                except Exception:
-                    pass
-
-        times[name] = time_per_call(run_all, len(inputs))
+    times = time_interleaved({name: runner(method, sc, inputs) for name, method in KNOWN_METHODS}, len(inputs))
     return per_view, pooled, crlb, times
 
 
@@ -461,15 +469,15 @@ def run_fk(n_batch: int, seed: int):
     Q = rng.uniform(lo, hi, size=(n_batch, chain.dof))
     q0 = Q[0].copy()
     res = {"dof": chain.dof, "n": n_batch}
-    res["bp_fk"] = time_per_call(lambda: chain.fk(q0), 1, min_seconds=0.2)
-    res["bp_fk_batch"] = time_per_call(lambda: chain.fk_batch(Q), 1, repeat=5, min_seconds=0.0)
 
     def bp_loop():
         for q in Q:
             chain.fk(q)
 
-    res["bp_loop"] = time_per_call(bp_loop, 1, repeat=3, min_seconds=0.0)
-    if pin is None:
+    if pin is None:  # basepose alone; with Pinocchio the timings are interleaved below
+        res["bp_fk"] = time_per_call(lambda: chain.fk(q0), 1, min_seconds=0.2)
+        res.update(time_interleaved({"bp_fk_batch": lambda: chain.fk_batch(Q), "bp_loop": bp_loop}, 1,
+                                    repeat=5, min_seconds=0.0))
         return res
     full = pin.buildModelFromXML(robot["urdf"])
     keep = set(chain.joint_names)
@@ -504,9 +512,8 @@ def run_fk(n_batch: int, seed: int):
         pin.forwardKinematics(model, data, q0)
         return pin.updateFramePlacement(model, data, fid_tip).homogeneous
 
-    res["pin_ffk"] = time_per_call(pin_ffk, 1, min_seconds=0.2)
-    res["pin_ffk_out"] = time_per_call(pin_ffk_out, 1, min_seconds=0.2)
-    res["pin_fk_update"] = time_per_call(pin_fk_update, 1, min_seconds=0.2)
+    res.update(time_interleaved({"bp_fk": lambda: chain.fk(q0), "pin_ffk": pin_ffk, "pin_ffk_out": pin_ffk_out,
+                                 "pin_fk_update": pin_fk_update}, 1, min_seconds=0.2))
 
     def pin_loop_bare():
         for q in Q:
@@ -519,8 +526,8 @@ def run_fk(n_batch: int, seed: int):
             pin.forwardKinematics(model, data, q)
             out[i] = pin.updateFramePlacement(model, data, fid_tip).homogeneous
 
-    res["pin_loop_bare"] = time_per_call(pin_loop_bare, 1, repeat=3, min_seconds=0.0)
-    res["pin_loop_out"] = time_per_call(pin_loop_out, 1, repeat=3, min_seconds=0.0)
+    res.update(time_interleaved({"bp_fk_batch": lambda: chain.fk_batch(Q), "pin_loop_bare": pin_loop_bare,
+                                 "pin_loop_out": pin_loop_out, "bp_loop": bp_loop}, 1, repeat=5, min_seconds=0.0))
     batch = chain.fk_batch(Q)
     assert float(np.max(np.abs(batch - out))) < 1e-9
     return res
@@ -640,23 +647,28 @@ def run_detect(sc: Scenes, n_random: int, seeds_per_view: int, seed: int):
             errs += list(e)
             if not label.startswith("random"):
                 paper_errs += list(e)
-        imgs = [f[1] for f in frames]
+        res[name] = {
+            "rms": math.sqrt(float(np.mean(np.square(errs)))) if errs else float("nan"),
+            "rms_paper": math.sqrt(float(np.mean(np.square(paper_errs)))) if paper_errs else float("nan"),
+            "max": float(np.max(errs)) if errs else float("nan"),
+            "gross_pct": 100.0 * gross / len(frames),
+            "exact": exact[name],
+        }
+    imgs = [f[1] for f in frames]
 
-        def run_all(method=method):
+    def det_runner(method):
+        def run_all():
             for img in imgs:
                 try:
                     method(img)
                 except Exception:
                     pass
 
-        res[name] = {
-            "rms": math.sqrt(float(np.mean(np.square(errs)))) if errs else float("nan"),
-            "rms_paper": math.sqrt(float(np.mean(np.square(paper_errs)))) if paper_errs else float("nan"),
-            "max": float(np.max(errs)) if errs else float("nan"),
-            "gross_pct": 100.0 * gross / len(frames),
-            "time": time_per_call(run_all, len(imgs), repeat=5, min_seconds=0.0),
-            "exact": exact[name],
-        }
+        return run_all
+
+    times = time_interleaved({n: det_runner(m) for n, m in DETECT_METHODS}, len(imgs), repeat=5, min_seconds=0.0)
+    for name, _ in DETECT_METHODS:
+        res[name]["time"] = times[name]
     res["_frames"] = len(frames)
     res["_views"] = len(poses)
     res["_skipped"] = [s[0] for s in skipped]
@@ -822,7 +834,8 @@ def main() -> int:
         f"{args.trials} trials per view, the same noisy pixels for every method. RMS errors are over the "
         f"trials that did not fail grossly; a gross failure is an exception, a non-finite result, a "
         f"rotation error > {GROSS_ROT_DEG:g}° or a translation error > {GROSS_T_PCT:g} % of |T|. "
-        "Times are medians of repeated `timeit` runs from Python (one thread unless stated); "
+        "Times are medians of repeated `timeit` runs from Python (one thread unless stated), the "
+        "repeats of the methods compared in one table interleaved so that load changes hit them alike; "
         "`× basepose` is the method's time divided by basepose's (> 1: basepose is faster). "
         "Every method was first checked to give ~0 error on noise-free input (asserted in the script)."
     )
