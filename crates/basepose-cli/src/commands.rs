@@ -31,7 +31,7 @@ pub fn parse_joints(text: &str) -> Result<Vec<f64>, Fail> {
         .collect()
 }
 
-fn joints_or_config(joints: Option<&str>, cfg: &Config, file: &Path) -> Result<Vec<f64>, Fail> {
+pub(crate) fn joints_or_config(joints: Option<&str>, cfg: &Config, file: &Path) -> Result<Vec<f64>, Fail> {
     match joints {
         Some(j) => parse_joints(j),
         None => cfg.arm.as_ref().and_then(|a| a.joints.clone()).ok_or_else(|| {
@@ -79,7 +79,7 @@ pub fn solve(config: &Path, pixels: &Path, format: Format) -> Result<(), Fail> {
 }
 
 /// The locator a config describes (target in metres).
-fn locator(cfg: &Config, file: &Path) -> Result<Locator, Fail> {
+pub(crate) fn locator(cfg: &Config, file: &Path) -> Result<Locator, Fail> {
     let (chain, hand_from_camera) = cfg.arm(file)?;
     let sensor = cfg.sensor().usage(format!("config {}: [camera]", file.display()))?;
     let intrinsics = cfg
@@ -175,6 +175,31 @@ pub fn locate(
     Ok(())
 }
 
+/// The true camera a config describes at `joints`: its known intrinsics and
+/// `ref_from_camera` (metres) = commanded `ref_from_base` · `base_from_hand(q)` ·
+/// `hand_from_camera`. Shared by `render` and `sweep`; `what` names the command in errors.
+pub(crate) fn commanded_camera(
+    loc: &Locator,
+    joints: &[f64],
+    file: &Path,
+    what: &str,
+) -> Result<(camera::Intrinsics, Pose), Fail> {
+    let intr = loc.intrinsics.ok_or_else(|| {
+        Fail::usage(format!(
+            "config {}: [camera] needs focal_mm (or K) to {what}",
+            file.display()
+        ))
+    })?;
+    let ref_from_base = loc.commanded_ref_from_base.ok_or_else(|| {
+        Fail::usage(format!(
+            "config {}: [base].commanded is needed to {what}",
+            file.display()
+        ))
+    })?;
+    let base_from_hand = loc.chain.base_from_tip(joints).usage("--joints")?;
+    Ok((intr, ref_from_base * base_from_hand * loc.hand_from_camera))
+}
+
 /// `basepose render`: the image the arm's camera sees from the commanded base pose.
 #[allow(clippy::too_many_arguments)]
 pub fn render(
@@ -189,19 +214,7 @@ pub fn render(
     let cfg = Config::load(config)?;
     let loc = locator(&cfg, config)?;
     let q = joints_or_config(joints, &cfg, config)?;
-    let intr = loc.intrinsics.ok_or_else(|| {
-        Fail::usage(format!(
-            "config {}: [camera] needs focal_mm (or K) to render",
-            config.display()
-        ))
-    })?;
-    let ref_from_base = loc.commanded_ref_from_base.ok_or_else(|| {
-        Fail::usage(format!(
-            "config {}: [base].commanded is needed to render",
-            config.display()
-        ))
-    })?;
-    let ref_from_camera = ref_from_base * loc.chain.base_from_tip(&q).usage("--joints")? * loc.hand_from_camera;
+    let (intr, ref_from_camera) = commanded_camera(&loc, &q, config, "render")?;
     let opts = RenderOptions {
         antialias: Antialias::Exact,
         noise_sigma: noise,

@@ -8,6 +8,8 @@ mod draw;
 mod fail;
 mod output;
 mod pixels;
+mod plot;
+mod sweep;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -90,6 +92,43 @@ enum Command {
         #[arg(long, value_enum, default_value = "human")]
         format: Format,
     },
+    /// The paper's Fig. 5: linear and refined camera errors against pixel noise, with the
+    /// Cramér-Rao bound, as CSV and a PNG plot.
+    ///
+    /// The true camera is the config's (camera.focal_mm or K is required); its pose is the
+    /// commanded base pose · arm joints · hand-eye when the config has an [arm], otherwise
+    /// the paper's 150° view (Table 1) scaled to target.units. f and S are estimated.
+    Sweep {
+        /// Config file (TOML, or JSON by extension).
+        #[arg(long)]
+        config: PathBuf,
+        /// Noise levels start:stop:step (stop included) or one level, in units of 1/4 px as
+        /// in the paper: level n is noise of standard deviation n/4 px on each pixel
+        /// coordinate, so 0:2:0.25 is σ = 0, 0.0625, ..., 0.5 px. Level 0 is skipped.
+        #[arg(long, default_value = "0:2:0.25")]
+        noise: String,
+        /// Monte-Carlo trials per noise level.
+        #[arg(long, default_value_t = 500, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+        trials: u32,
+        /// Output CSV, one row per noise level.
+        #[arg(short = 'o', long = "out")]
+        out: PathBuf,
+        /// Output PNG: rotation and translation panels (linear, refined, Cramér-Rao).
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        /// Noise seed (the sweep is deterministic from it).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Gaussian noise instead of the paper's zero-mean uniform noise (same σ).
+        #[arg(long)]
+        gaussian: bool,
+        /// Joint values q1,q2,... (default: arm.joints of the config; needs [arm]).
+        #[arg(long, allow_hyphen_values = true)]
+        joints: Option<String>,
+        /// Output format.
+        #[arg(long, value_enum, default_value = "human")]
+        format: Format,
+    },
     /// Forward kinematics of a URDF chain.
     Fk {
         /// URDF file.
@@ -130,6 +169,27 @@ fn run(cli: Cli) -> Result<(), Fail> {
             seed,
             format,
         } => commands::render(&config, joints.as_deref(), &out, noise, blur, seed, format),
+        Command::Sweep {
+            config,
+            noise,
+            trials,
+            out,
+            plot,
+            seed,
+            gaussian,
+            joints,
+            format,
+        } => sweep::run(&sweep::SweepArgs {
+            config,
+            noise,
+            trials: trials as usize,
+            out,
+            plot,
+            seed,
+            gaussian,
+            joints,
+            format,
+        }),
         Command::Fk {
             urdf,
             base,

@@ -1,6 +1,6 @@
 //! The `basepose` binary run as a subprocess on the shipped examples: exit codes, JSON
 //! fields and numbers against the library.
-#![allow(clippy::expect_used, clippy::unwrap_used)]
+#![allow(clippy::expect_used, clippy::unwrap_used, clippy::panic)]
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -316,4 +316,151 @@ fn locate_and_fk_bad_input() {
     ]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("nope"));
+}
+
+/// A CSV file as (header, rows of cells).
+fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(path).expect("csv");
+    let mut lines = text.lines();
+    let header = lines.next().expect("header").split(',').map(str::to_string).collect();
+    (
+        header,
+        lines.map(|l| l.split(',').map(str::to_string).collect()).collect(),
+    )
+}
+
+fn col(header: &[String], row: &[String], name: &str) -> f64 {
+    let i = header
+        .iter()
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("no column {name}"));
+    row[i].parse().unwrap_or_else(|_| panic!("{name} = {:?}", row[i]))
+}
+
+/// The paper's camera with its true focal length: the sweep's scene is the 150° view.
+fn paper_with_focal() -> PathBuf {
+    let cfg = std::fs::read_to_string(root().join("examples/paper.toml")).expect("example");
+    tmp(
+        "paper_focal.toml",
+        &cfg.replace("cy = 247.0", "cy = 247.0\nfocal_mm = 17.5\nscale = 1.0"),
+    )
+}
+
+#[test]
+fn sweep_refined_beats_linear_and_tracks_the_bound() {
+    let dir = out_dir("sweep");
+    let (csv, png) = (dir.join("fig5.csv"), dir.join("fig5.png"));
+    let cfg = paper_with_focal();
+    let out = basepose(&[
+        "sweep",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--noise",
+        "0:2:0.25",
+        "--trials",
+        "200",
+        "-o",
+        csv.to_str().unwrap(),
+        "--plot",
+        png.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // Level 0 is skipped with a note; the other eight levels are rows.
+    assert!(String::from_utf8_lossy(&out.stderr).contains("noise level 0 skipped"));
+    let (h, rows) = read_csv(&csv);
+    assert_eq!(rows.len(), 8);
+    for r in &rows {
+        let level = col(&h, r, "noise_quarter_px");
+        assert!((col(&h, r, "sigma_px") - level / 4.0).abs() < 1e-9);
+        if level >= 1.0 {
+            for e in ["rot_rms_deg", "trans_rms_pct", "rot_median_deg", "trans_median_pct"] {
+                let lin = col(&h, r, &format!("linear_{e}"));
+                let refd = col(&h, r, &format!("refined_{e}"));
+                assert!(refd < 0.5 * lin, "level {level} {e}: refined {refd} vs linear {lin}");
+            }
+        }
+        // The refined estimate is efficient on this view: within 20 % of the bound.
+        for (e, b) in [
+            ("refined_rot_rms_deg", "crlb_rot_deg"),
+            ("refined_trans_rms_pct", "crlb_trans_pct"),
+        ] {
+            let (v, bound) = (col(&h, r, e), col(&h, r, b));
+            assert!(
+                v < 1.2 * bound && v > 0.8 * bound,
+                "level {level}: {e} {v} vs {b} {bound}"
+            );
+        }
+    }
+    let img = image::open(&png).expect("plot is a PNG");
+    assert_eq!((img.width(), img.height()), (1400, 560));
+    // Deterministic from the seed; JSON carries the same rows.
+    let v = json_of(&basepose(&[
+        "sweep",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--noise",
+        "0:2:0.25",
+        "--trials",
+        "200",
+        "-o",
+        dir.join("again.csv").to_str().unwrap(),
+        "--format",
+        "json",
+    ]));
+    assert_eq!(
+        std::fs::read_to_string(&csv).unwrap(),
+        std::fs::read_to_string(dir.join("again.csv")).unwrap()
+    );
+    assert_eq!(v["rows"].as_array().unwrap().len(), 8);
+    assert_eq!(v["camera_pose"], "the paper's 150° view (no [arm] in the config)");
+}
+
+#[test]
+fn sweep_on_the_arm_config_and_bad_input() {
+    let dir = out_dir("sweep-arm");
+    let csv = dir.join("arm.csv");
+    let v = json_of(&basepose(&[
+        "sweep",
+        "--config",
+        "examples/youbot_paper.toml",
+        "--noise",
+        "1",
+        "--trials",
+        "50",
+        "-o",
+        csv.to_str().unwrap(),
+        "--format",
+        "json",
+    ]));
+    assert_eq!(v["camera_pose"], "commanded base pose, arm joints and hand-eye");
+    // The youBot config puts the camera at the paper's 150° view: the same bound.
+    let bound = v["rows"][0]["crlb"]["rotation_deg"].as_f64().unwrap();
+    assert!((bound - 1.9195).abs() < 1e-3, "{bound}");
+    let focal = paper_with_focal();
+    let run = |args: &[&str]| {
+        let mut a = vec!["sweep", "-o", csv.to_str().unwrap()];
+        a.extend_from_slice(args);
+        basepose(&a)
+    };
+    for (args, needle) in [
+        (vec!["--config", "examples/paper.toml"], "focal_mm"),
+        (
+            vec!["--config", "examples/youbot_paper.toml", "--noise", "0:1"],
+            "--noise",
+        ),
+        (
+            vec!["--config", "examples/youbot_paper.toml", "--noise", "0"],
+            "no level above 0",
+        ),
+        (
+            vec!["--config", "examples/youbot_paper.toml", "--trials", "0"],
+            "trials",
+        ),
+        (vec!["--config", focal.to_str().unwrap(), "--joints", "0,1"], "no [arm]"),
+    ] {
+        let out = run(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
 }
