@@ -1,6 +1,7 @@
 //! `basepose`: the command line of basepose. Files, configs, output and progress live
 //! here; every number comes from `basepose-core`.
 
+mod batch;
 mod commands;
 mod config;
 mod demo;
@@ -129,6 +130,29 @@ enum Command {
         #[arg(long, value_enum, default_value = "human")]
         format: Format,
     },
+    /// Base poses of many frames in parallel: one CSV row per image, failed frames keep
+    /// their error in the row and the run goes on.
+    ///
+    /// Frames are the files of --images (names starting with "." skipped); the joints CSV
+    /// has a header `image,q1,q2,...` and one row per image file name. Exit 0 when at
+    /// least one frame was located, 1 when every frame failed.
+    Batch {
+        /// Config file with [camera], [target], [arm] (and optional [hand_eye], [base], [noise]).
+        #[arg(long)]
+        config: PathBuf,
+        /// Directory of the images (PNG, JPEG, PNM, TIFF, BMP).
+        #[arg(long)]
+        images: PathBuf,
+        /// Joints CSV: header `image,q1,q2,...`, then `file name,q1,q2,...` per frame.
+        #[arg(long)]
+        joints: PathBuf,
+        /// Output CSV, one row per frame.
+        #[arg(short = 'o', long = "out")]
+        out: PathBuf,
+        /// Output format (the summary; the rows are in the CSV).
+        #[arg(long, value_enum, default_value = "human")]
+        format: Format,
+    },
     /// Forward kinematics of a URDF chain.
     Fk {
         /// URDF file.
@@ -190,6 +214,13 @@ fn run(cli: Cli) -> Result<(), Fail> {
             joints,
             format,
         }),
+        Command::Batch {
+            config,
+            images,
+            joints,
+            out,
+            format,
+        } => batch::run(&config, &images, &joints, &out, format),
         Command::Fk {
             urdf,
             base,

@@ -464,3 +464,122 @@ fn sweep_on_the_arm_config_and_bad_input() {
         assert!(err.contains(needle), "{args:?}: {err}");
     }
 }
+
+/// The joints of the youBot example config, as CSV cells.
+fn youbot_joints() -> String {
+    let cfg = std::fs::read_to_string(root().join("examples/youbot_paper.toml")).unwrap();
+    let line = cfg.lines().find(|l| l.starts_with("joints")).unwrap();
+    let inner = &line[line.find('[').unwrap() + 1..line.find(']').unwrap()];
+    inner.split(',').map(str::trim).collect::<Vec<_>>().join(",")
+}
+
+#[test]
+fn batch_locates_good_frames_and_reports_the_bad_one() {
+    let dir = out_dir("batch");
+    let images = dir.join("images");
+    std::fs::create_dir_all(&images).unwrap();
+    for (name, seed) in [("f1.png", "1"), ("f2.png", "2")] {
+        let out = basepose(&[
+            "render",
+            "--config",
+            "examples/youbot_paper.toml",
+            "-o",
+            images.join(name).to_str().unwrap(),
+            "--seed",
+            seed,
+        ]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    }
+    std::fs::write(images.join("garbage.png"), "not an image").unwrap();
+    let q = youbot_joints();
+    let joints = dir.join("joints.csv");
+    std::fs::write(
+        &joints,
+        format!("image,q1,q2,q3,q4,q5\nf1.png,{q}\nf2.png,{q}\ngarbage.png,{q}\n"),
+    )
+    .unwrap();
+    let csv = dir.join("batch.csv");
+    let args = [
+        "batch",
+        "--config",
+        "examples/youbot_paper.toml",
+        "--images",
+        images.to_str().unwrap(),
+        "--joints",
+        joints.to_str().unwrap(),
+        "-o",
+        csv.to_str().unwrap(),
+    ];
+    let out = basepose(&args);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    // Piped stderr: no progress bar, only the failed frame's line.
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("garbage.png"), "{err}");
+    assert!(String::from_utf8_lossy(&out.stdout).contains("3 frames, 2 ok, 1 failed"));
+    let (h, rows) = read_csv(&csv);
+    assert_eq!(rows.len(), 3);
+    let status = h.iter().position(|c| c == "status").unwrap();
+    let names: Vec<&str> = rows.iter().map(|r| r[0].as_str()).collect();
+    assert_eq!(names, ["f1.png", "f2.png", "garbage.png"]);
+    // The rendered frames come back at the commanded base pose (render's truth).
+    for r in &rows[..2] {
+        assert_eq!(r[status], "ok");
+        assert!((col(&h, r, "x_m") - 0.090_144_684_842_871_41).abs() < 1e-4, "{r:?}");
+        assert!((col(&h, r, "y_m") + 0.380_485_360_865_171_65).abs() < 1e-4, "{r:?}");
+        assert!((col(&h, r, "yaw_rad") + 2.998_364_179_571_481_7).abs() < 1e-3, "{r:?}");
+        assert!(col(&h, r, "std_x_m") > 0.0 && col(&h, r, "camera_rms_px") < 0.1);
+        assert!((col(&h, r, "q1") - 1.907_208_684_890_320_5).abs() < 1e-8);
+    }
+    let bad = &rows[2];
+    assert!(
+        bad[status].starts_with("error: ") && bad[status].contains("decode"),
+        "{bad:?}"
+    );
+    assert!(bad[2].is_empty());
+    // JSON summary carries the same outcome.
+    let mut json_args = args.to_vec();
+    json_args.extend(["--format", "json"]);
+    let v = json_of(&basepose(&json_args));
+    assert_eq!((v["ok"].as_u64(), v["failed"].as_u64()), (Some(2), Some(1)));
+    assert_eq!(v["frames"][2]["status"], "error");
+}
+
+#[test]
+fn batch_bad_input() {
+    let dir = out_dir("batch-bad");
+    let images = dir.join("images");
+    std::fs::create_dir_all(&images).unwrap();
+    std::fs::write(images.join("a.png"), "garbage").unwrap();
+    let q = youbot_joints();
+    let run = |joints_text: &str| {
+        let joints = dir.join("joints.csv");
+        std::fs::write(&joints, joints_text).unwrap();
+        basepose(&[
+            "batch",
+            "--config",
+            "examples/youbot_paper.toml",
+            "--images",
+            images.to_str().unwrap(),
+            "--joints",
+            joints.to_str().unwrap(),
+            "-o",
+            dir.join("out.csv").to_str().unwrap(),
+        ])
+    };
+    // Every frame failed: exit 1, the CSV still written.
+    let out = run(&format!("image,q1,q2,q3,q4,q5\na.png,{q}\n"));
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("every frame failed"));
+    assert_eq!(read_csv(&dir.join("out.csv")).1.len(), 1);
+    // A wrong joint count is that frame's error, naming the joints.
+    let out = run("image,q1\na.png,0.1\n");
+    assert_eq!(out.status.code(), Some(1));
+    let (_, rows) = read_csv(&dir.join("out.csv"));
+    assert!(rows[0][1].contains("joints"), "{rows:?}");
+    // A malformed joints CSV is a usage error naming the file and line.
+    let out = run("image,q1,q2\na.png,1\n");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("joints.csv line 2"), "{err}");
+}
