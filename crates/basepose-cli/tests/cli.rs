@@ -1,6 +1,6 @@
 //! The `basepose` binary run as a subprocess on the shipped examples: exit codes, JSON
 //! fields and numbers against the library.
-#![allow(clippy::expect_used, clippy::unwrap_used)]
+#![allow(clippy::expect_used, clippy::unwrap_used, clippy::panic)]
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -316,4 +316,270 @@ fn locate_and_fk_bad_input() {
     ]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("nope"));
+}
+
+/// A CSV file as (header, rows of cells).
+fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(path).expect("csv");
+    let mut lines = text.lines();
+    let header = lines.next().expect("header").split(',').map(str::to_string).collect();
+    (
+        header,
+        lines.map(|l| l.split(',').map(str::to_string).collect()).collect(),
+    )
+}
+
+fn col(header: &[String], row: &[String], name: &str) -> f64 {
+    let i = header
+        .iter()
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("no column {name}"));
+    row[i].parse().unwrap_or_else(|_| panic!("{name} = {:?}", row[i]))
+}
+
+/// The paper's camera with its true focal length: the sweep's scene is the 150° view.
+fn paper_with_focal() -> PathBuf {
+    let cfg = std::fs::read_to_string(root().join("examples/paper.toml")).expect("example");
+    tmp(
+        "paper_focal.toml",
+        &cfg.replace("cy = 247.0", "cy = 247.0\nfocal_mm = 17.5\nscale = 1.0"),
+    )
+}
+
+#[test]
+fn sweep_refined_beats_linear_and_tracks_the_bound() {
+    let dir = out_dir("sweep");
+    let (csv, png) = (dir.join("fig5.csv"), dir.join("fig5.png"));
+    let cfg = paper_with_focal();
+    let out = basepose(&[
+        "sweep",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--noise",
+        "0:2:0.25",
+        "--trials",
+        "200",
+        "-o",
+        csv.to_str().unwrap(),
+        "--plot",
+        png.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // Level 0 is skipped with a note; the other eight levels are rows.
+    assert!(String::from_utf8_lossy(&out.stderr).contains("noise level 0 skipped"));
+    let (h, rows) = read_csv(&csv);
+    assert_eq!(rows.len(), 8);
+    for r in &rows {
+        let level = col(&h, r, "noise_quarter_px");
+        assert!((col(&h, r, "sigma_px") - level / 4.0).abs() < 1e-9);
+        if level >= 1.0 {
+            for e in ["rot_rms_deg", "trans_rms_pct", "rot_median_deg", "trans_median_pct"] {
+                let lin = col(&h, r, &format!("linear_{e}"));
+                let refd = col(&h, r, &format!("refined_{e}"));
+                assert!(refd < 0.5 * lin, "level {level} {e}: refined {refd} vs linear {lin}");
+            }
+        }
+        // The refined estimate is efficient on this view: within 20 % of the bound.
+        for (e, b) in [
+            ("refined_rot_rms_deg", "crlb_rot_deg"),
+            ("refined_trans_rms_pct", "crlb_trans_pct"),
+        ] {
+            let (v, bound) = (col(&h, r, e), col(&h, r, b));
+            assert!(
+                v < 1.2 * bound && v > 0.8 * bound,
+                "level {level}: {e} {v} vs {b} {bound}"
+            );
+        }
+    }
+    let img = image::open(&png).expect("plot is a PNG");
+    assert_eq!((img.width(), img.height()), (1400, 560));
+    // Deterministic from the seed; JSON carries the same rows.
+    let v = json_of(&basepose(&[
+        "sweep",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--noise",
+        "0:2:0.25",
+        "--trials",
+        "200",
+        "-o",
+        dir.join("again.csv").to_str().unwrap(),
+        "--format",
+        "json",
+    ]));
+    assert_eq!(
+        std::fs::read_to_string(&csv).unwrap(),
+        std::fs::read_to_string(dir.join("again.csv")).unwrap()
+    );
+    assert_eq!(v["rows"].as_array().unwrap().len(), 8);
+    assert_eq!(v["camera_pose"], "the paper's 150° view (no [arm] in the config)");
+}
+
+#[test]
+fn sweep_on_the_arm_config_and_bad_input() {
+    let dir = out_dir("sweep-arm");
+    let csv = dir.join("arm.csv");
+    let v = json_of(&basepose(&[
+        "sweep",
+        "--config",
+        "examples/youbot_paper.toml",
+        "--noise",
+        "1",
+        "--trials",
+        "50",
+        "-o",
+        csv.to_str().unwrap(),
+        "--format",
+        "json",
+    ]));
+    assert_eq!(v["camera_pose"], "commanded base pose, arm joints and hand-eye");
+    // The youBot config puts the camera at the paper's 150° view: the same bound.
+    let bound = v["rows"][0]["crlb"]["rotation_deg"].as_f64().unwrap();
+    assert!((bound - 1.9195).abs() < 1e-3, "{bound}");
+    let focal = paper_with_focal();
+    let run = |args: &[&str]| {
+        let mut a = vec!["sweep", "-o", csv.to_str().unwrap()];
+        a.extend_from_slice(args);
+        basepose(&a)
+    };
+    for (args, needle) in [
+        (vec!["--config", "examples/paper.toml"], "focal_mm"),
+        (
+            vec!["--config", "examples/youbot_paper.toml", "--noise", "0:1"],
+            "--noise",
+        ),
+        (
+            vec!["--config", "examples/youbot_paper.toml", "--noise", "0"],
+            "no level above 0",
+        ),
+        (
+            vec!["--config", "examples/youbot_paper.toml", "--trials", "0"],
+            "trials",
+        ),
+        (vec!["--config", focal.to_str().unwrap(), "--joints", "0,1"], "no [arm]"),
+    ] {
+        let out = run(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}
+
+/// The joints of the youBot example config, as CSV cells.
+fn youbot_joints() -> String {
+    let cfg = std::fs::read_to_string(root().join("examples/youbot_paper.toml")).unwrap();
+    let line = cfg.lines().find(|l| l.starts_with("joints")).unwrap();
+    let inner = &line[line.find('[').unwrap() + 1..line.find(']').unwrap()];
+    inner.split(',').map(str::trim).collect::<Vec<_>>().join(",")
+}
+
+#[test]
+fn batch_locates_good_frames_and_reports_the_bad_one() {
+    let dir = out_dir("batch");
+    let images = dir.join("images");
+    std::fs::create_dir_all(&images).unwrap();
+    for (name, seed) in [("f1.png", "1"), ("f2.png", "2")] {
+        let out = basepose(&[
+            "render",
+            "--config",
+            "examples/youbot_paper.toml",
+            "-o",
+            images.join(name).to_str().unwrap(),
+            "--seed",
+            seed,
+        ]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    }
+    std::fs::write(images.join("garbage.png"), "not an image").unwrap();
+    let q = youbot_joints();
+    let joints = dir.join("joints.csv");
+    std::fs::write(
+        &joints,
+        format!("image,q1,q2,q3,q4,q5\nf1.png,{q}\nf2.png,{q}\ngarbage.png,{q}\n"),
+    )
+    .unwrap();
+    let csv = dir.join("batch.csv");
+    let args = [
+        "batch",
+        "--config",
+        "examples/youbot_paper.toml",
+        "--images",
+        images.to_str().unwrap(),
+        "--joints",
+        joints.to_str().unwrap(),
+        "-o",
+        csv.to_str().unwrap(),
+    ];
+    let out = basepose(&args);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    // Piped stderr: no progress bar, only the failed frame's line.
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("garbage.png"), "{err}");
+    assert!(String::from_utf8_lossy(&out.stdout).contains("3 frames, 2 ok, 1 failed"));
+    let (h, rows) = read_csv(&csv);
+    assert_eq!(rows.len(), 3);
+    let status = h.iter().position(|c| c == "status").unwrap();
+    let names: Vec<&str> = rows.iter().map(|r| r[0].as_str()).collect();
+    assert_eq!(names, ["f1.png", "f2.png", "garbage.png"]);
+    // The rendered frames come back at the commanded base pose (render's truth).
+    for r in &rows[..2] {
+        assert_eq!(r[status], "ok");
+        assert!((col(&h, r, "x_m") - 0.090_144_684_842_871_41).abs() < 1e-4, "{r:?}");
+        assert!((col(&h, r, "y_m") + 0.380_485_360_865_171_65).abs() < 1e-4, "{r:?}");
+        assert!((col(&h, r, "yaw_rad") + 2.998_364_179_571_481_7).abs() < 1e-3, "{r:?}");
+        assert!(col(&h, r, "std_x_m") > 0.0 && col(&h, r, "camera_rms_px") < 0.1);
+        assert!((col(&h, r, "q1") - 1.907_208_684_890_320_5).abs() < 1e-8);
+    }
+    let bad = &rows[2];
+    assert!(
+        bad[status].starts_with("error: ") && bad[status].contains("decode"),
+        "{bad:?}"
+    );
+    assert!(bad[2].is_empty());
+    // JSON summary carries the same outcome.
+    let mut json_args = args.to_vec();
+    json_args.extend(["--format", "json"]);
+    let v = json_of(&basepose(&json_args));
+    assert_eq!((v["ok"].as_u64(), v["failed"].as_u64()), (Some(2), Some(1)));
+    assert_eq!(v["frames"][2]["status"], "error");
+}
+
+#[test]
+fn batch_bad_input() {
+    let dir = out_dir("batch-bad");
+    let images = dir.join("images");
+    std::fs::create_dir_all(&images).unwrap();
+    std::fs::write(images.join("a.png"), "garbage").unwrap();
+    let q = youbot_joints();
+    let run = |joints_text: &str| {
+        let joints = dir.join("joints.csv");
+        std::fs::write(&joints, joints_text).unwrap();
+        basepose(&[
+            "batch",
+            "--config",
+            "examples/youbot_paper.toml",
+            "--images",
+            images.to_str().unwrap(),
+            "--joints",
+            joints.to_str().unwrap(),
+            "-o",
+            dir.join("out.csv").to_str().unwrap(),
+        ])
+    };
+    // Every frame failed: exit 1, the CSV still written.
+    let out = run(&format!("image,q1,q2,q3,q4,q5\na.png,{q}\n"));
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("every frame failed"));
+    assert_eq!(read_csv(&dir.join("out.csv")).1.len(), 1);
+    // A wrong joint count is that frame's error, naming the joints.
+    let out = run("image,q1\na.png,0.1\n");
+    assert_eq!(out.status.code(), Some(1));
+    let (_, rows) = read_csv(&dir.join("out.csv"));
+    assert!(rows[0][1].contains("joints"), "{rows:?}");
+    // A malformed joints CSV is a usage error naming the file and line.
+    let out = run("image,q1,q2\na.png,1\n");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("joints.csv line 2"), "{err}");
 }
