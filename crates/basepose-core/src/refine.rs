@@ -57,7 +57,7 @@ use crate::lines::{
 };
 use crate::pnp::{pose_candidates, PoseStart, MIN_POSE_POINTS};
 use crate::pose::Pose;
-use crate::rotation::{exp_so3, rotation_angle};
+use crate::rotation::{exp_so3, log_so3, rotation_angle};
 
 /// Names of the 13 model parameters, in the order of covariances and masks.
 pub const PARAMETER_NAMES: [&str; FULL_PARAMETERS] = [
@@ -457,6 +457,18 @@ impl Chart {
         Some((pixel, j))
     }
 
+    /// The chart step from `from` to `to` on the free coordinates `idx` (the inverse of
+    /// [`Chart::apply`]: `apply(from, idx, delta(from, to))` is `to` when the fixed
+    /// coordinates agree).
+    fn delta<const P: usize>(&self, from: &State, to: &State, idx: &[usize; P]) -> SVector<f64, P> {
+        // Rᵀ_to = exp([ω]×) Rᵀ_from.
+        let omega = log_so3(&(to.pose.rotation.transpose() * from.pose.rotation));
+        SVector::<f64, P>::from_fn(|c, _| match idx[c] {
+            2..=4 => omega[idx[c] - 2],
+            k => self.value(to, k) - self.value(from, k),
+        })
+    }
+
     /// `st` moved by the chart step `delta` on the free coordinates `idx`; `None` if f,
     /// S or the centroid depth would not be positive.
     fn apply<const P: usize>(&self, st: &State, idx: &[usize; P], delta: &SVector<f64, P>) -> Option<State> {
@@ -571,6 +583,43 @@ struct LmCore {
     initial_cost: f64,
     final_cost: f64,
     stop: StopReason,
+    /// The run was stopped on its way into the basin of an already converged minimum.
+    merged: bool,
+}
+
+/// Iterations a start runs before it may be merged into a known minimum.
+const MERGE_AFTER_ITERATIONS: usize = 2;
+/// Chord samples (fractions of the way) of the merge test.
+const MERGE_CHORD: [f64; 4] = [0.2, 0.4, 0.6, 0.8];
+
+/// Whether LM from `x` (cost `cost`) is on its way to the known minimum `(k, k_cost)`:
+/// the cost is above the minimum's (LM only descends, so from below it cannot get there)
+/// and falls strictly along the chord from `x` to the minimum in the chart, where the flat
+/// valleys are straight. A start heading for another minimum has a ridge between the two.
+fn heading_to<const P: usize>(
+    prob: &Problem,
+    chart: &Chart,
+    idx: &[usize; P],
+    x: &State,
+    cost: f64,
+    k: &State,
+    k_cost: f64,
+) -> bool {
+    if !(cost > k_cost) {
+        return false;
+    }
+    let d = chart.delta(x, k, idx);
+    let mut prev = cost;
+    for s in MERGE_CHORD {
+        let Some(c) = chart.apply(x, idx, &(d * s)).and_then(|st| prob.cost(&st)) else {
+            return false;
+        };
+        if !(c < prev && c > k_cost) {
+            return false;
+        }
+        prev = c;
+    }
+    true
 }
 
 fn levenberg_marquardt<const P: usize>(
@@ -578,6 +627,7 @@ fn levenberg_marquardt<const P: usize>(
     idx: &[usize; P],
     x0: State,
     opts: &LmOptions,
+    known: &[(State, f64)],
 ) -> Result<(State, LmCore)> {
     prob.check_front(&x0)?;
     let n = prob.points.len().max(1) as f64;
@@ -600,8 +650,20 @@ fn levenberg_marquardt<const P: usize>(
     let mut iterations = 0;
     // A cost of 1e-30 px² per point is exact data to double precision.
     let zero_cost = 1e-30 * prob.points.len() as f64;
+    let mut merged = false;
+    // The chart coordinates of x, for the step test.
+    let mut xv = SVector::<f64, P>::from_fn(|c, _| chart.value(&x, idx[c]).abs() + 1.0);
     'outer: while iterations < opts.max_iterations {
         if cost <= zero_cost {
+            stop = StopReason::CostConverged;
+            break;
+        }
+        if iterations >= MERGE_AFTER_ITERATIONS
+            && known
+                .iter()
+                .any(|(k, kc)| heading_to(prob, &chart, idx, &x, cost, k, *kc))
+        {
+            merged = true;
             stop = StopReason::CostConverged;
             break;
         }
@@ -638,7 +700,7 @@ fn levenberg_marquardt<const P: usize>(
                 continue;
             };
             let delta = -ch.solve(&g);
-            let small = (0..P).all(|k| delta[k].abs() <= opts.step_tolerance * (chart.value(&x, idx[k]).abs() + 1.0));
+            let small = (0..P).all(|k| delta[k].abs() <= opts.step_tolerance * xv[k]);
             // The cost alone decides; the Jacobian is only built for an accepted step.
             let cand = chart
                 .apply(&x, idx, &delta)
@@ -650,6 +712,7 @@ fn levenberg_marquardt<const P: usize>(
                     let rho = (cost - new_cost) / predicted.max(f64::MIN_POSITIVE);
                     let old = cost;
                     x = c;
+                    xv = SVector::<f64, P>::from_fn(|c, _| chart.value(&x, idx[c]).abs() + 1.0);
                     a = a2;
                     g = g2;
                     cost = new_cost;
@@ -687,19 +750,32 @@ fn levenberg_marquardt<const P: usize>(
             initial_cost,
             final_cost: cost,
             stop,
+            merged,
         },
     ))
 }
 
 /// LM on the free parameters `free` (indices into the 13), dispatched to a fixed size.
 fn run_lm(prob: &Problem, free: &[usize], x0: State, opts: &LmOptions) -> Result<(State, LmCore)> {
+    run_lm_merging(prob, free, x0, opts, &[])
+}
+
+/// [`run_lm`] that stops early (`merged`) once the run heads into the basin of one of the
+/// `known` converged minima `(state, cost)`: the multi-start's dedupe of starts.
+fn run_lm_merging(
+    prob: &Problem,
+    free: &[usize],
+    x0: State,
+    opts: &LmOptions,
+    known: &[(State, f64)],
+) -> Result<(State, LmCore)> {
     macro_rules! dispatch {
         ($($p:literal),*) => {
             match free.len() {
                 $($p => {
                     let mut idx = [0usize; $p];
                     idx.copy_from_slice(free);
-                    levenberg_marquardt::<$p>(prob, &idx, x0, opts)
+                    levenberg_marquardt::<$p>(prob, &idx, x0, opts, known)
                 })*
                 n => Err(Error::Degenerate {
                     what: "refinement",
@@ -854,6 +930,7 @@ struct Runs {
 impl Runs {
     fn consider(&mut self, r: Result<(State, LmCore)>, start: StartKind) {
         match r {
+            Ok((_, core)) if core.merged => self.refined += 1,
             Ok((state, core)) => {
                 self.refined += 1;
                 let slot = if core.stop.converged() {
@@ -881,14 +958,22 @@ fn multi_start(
     opts: &LmOptions,
 ) -> Result<(Refined, usize)> {
     let mut runs = Runs::default();
+    // Converged minima so far: a later start heading into one of them is stopped there.
+    let mut known: Vec<(State, f64)> = Vec::with_capacity(3);
     for (start, st) in starts {
-        runs.consider(run_lm(prob, free, st, opts), start);
+        let r = run_lm_merging(prob, free, st, opts, &known);
+        if let Ok((x, core)) = &r {
+            if core.stop.converged() && !core.merged {
+                known.push((*x, core.final_cost));
+            }
+        }
+        runs.consider(r, start);
     }
     let flip_from = runs.best.as_ref().or(runs.best_unconverged.as_ref()).map(|b| b.state);
     if let Some(b) = flip_from {
         if let Some(pose) = planar_flip(&b.pose, points) {
             let st = State { intr: b.intr, pose };
-            runs.consider(run_lm(prob, free, st, opts), StartKind::Flip);
+            runs.consider(run_lm_merging(prob, free, st, opts, &known), StartKind::Flip);
         }
     }
     let refined = runs.refined;
