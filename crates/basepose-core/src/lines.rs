@@ -363,9 +363,9 @@ fn normal_eigen(m: &DMatrix<f64>) -> (Vec<f64>, Vec<f64>) {
 /// Sorted (descending) singular values and the right singular vector of the smallest:
 /// from the symmetric eigen-decomposition of MᵀM (k×k, far cheaper than the SVD of the
 /// N(N−1)/2 × k matrix M) when M is well conditioned, else from the SVD of M.
-fn smallest_right_singular(m: DMatrix<f64>) -> Result<(Vec<f64>, Vec<f64>)> {
+fn smallest_right_singular(m: &DMatrix<f64>) -> Result<(Vec<f64>, Vec<f64>)> {
     let cols = m.ncols();
-    let eig = normal_eigen(&m);
+    let eig = normal_eigen(m);
     let mut idx: Vec<usize> = (0..cols).collect();
     idx.sort_by(|&a, &b| eig.0[b].total_cmp(&eig.0[a]));
     let sorted: Vec<f64> = idx.iter().map(|&i| eig.0[i].max(0.0).sqrt()).collect();
@@ -374,7 +374,7 @@ fn smallest_right_singular(m: DMatrix<f64>) -> Result<(Vec<f64>, Vec<f64>)> {
         let v: Vec<f64> = (0..cols).map(|r| eig.1[last * cols + r]).collect();
         return Ok((sorted, v));
     }
-    let svd = m.svd(false, true);
+    let svd = m.clone().svd(false, true);
     let Some(v_t) = svd.v_t else {
         return Err(Error::Degenerate {
             what: "line-plane solver",
@@ -495,14 +495,23 @@ pub fn observability(
             jtj += j.transpose() * j;
         }
     }
-    // Scale the columns for a well-conditioned inverse.
+    // Scale the columns for a well-conditioned factorisation; only the (f, S) variances
+    // are needed: (JᵀJ)⁻¹ₖₖ = d²ₖ ‖L⁻¹ eₖ‖² with the Cholesky factor L of the scaled matrix.
     let d = jtj.diagonal().map(|v| if v > 0.0 { 1.0 / v.sqrt() } else { 0.0 });
-    let dm = SMatrix::<f64, 8, 8>::from_diagonal(&d);
-    let scaled = dm * jtj * dm;
-    let (f_std, s_std) = match scaled.try_inverse() {
-        Some(inv) if d[0] > 0.0 && d[1] > 0.0 => {
-            let cov = dm * inv * dm;
-            let (vf, vs) = (cov[(0, 0)], cov[(1, 1)]);
+    let scaled = SMatrix::<f64, 8, 8>::from_fn(|i, j| jtj[(i, j)] * d[i] * d[j]);
+    let (f_std, s_std) = match nalgebra::Cholesky::new(scaled) {
+        Some(ch) if d[0] > 0.0 && d[1] > 0.0 => {
+            let l = ch.l_dirty();
+            let variance = |k: usize| {
+                let mut e = nalgebra::SVector::<f64, 8>::zeros();
+                e[k] = 1.0;
+                if l.solve_lower_triangular_mut(&mut e) {
+                    e.norm_squared() * d[k] * d[k]
+                } else {
+                    f64::INFINITY
+                }
+            };
+            let (vf, vs) = (variance(0), variance(1));
             if vf > 0.0 && vs > 0.0 && vf.is_finite() && vs.is_finite() {
                 (vf.sqrt() / intr.focal_mm, vs.sqrt())
             } else {
@@ -614,7 +623,7 @@ pub(crate) fn linear_solution(
             }
         }
     }
-    let (sv, mut w) = smallest_right_singular(m.clone())?;
+    let (sv, mut w) = smallest_right_singular(&m)?;
     check_rank("the 9-unknown line-plane system", &sv, options.rank_threshold)?;
 
     if method == LineMethod::Paper {
@@ -697,7 +706,7 @@ fn solve_planar(
             m[(row, 3 + b)] = n.y * l[b];
         }
     }
-    let (sv, v) = smallest_right_singular(m)?;
+    let (sv, v) = smallest_right_singular(&m)?;
     check_rank("the planar 6-unknown line-plane system", &sv, options.rank_threshold)?;
     let (a, b) = (Vector3::new(v[0], v[1], v[2]), Vector3::new(v[3], v[4], v[5]));
     // Row orthonormality of R: unknowns (u = 1/S², w = f², λ²).

@@ -552,10 +552,20 @@ impl Problem<'_> {
             let r = px - m;
             let (rho, w) = self.loss.rho(r.norm_squared());
             c += rho;
-            let jp = SMatrix::<f64, 2, P>::from_fn(|row, col| j[(row, idx[col])]);
-            let jt = jp.transpose();
-            a += (jt * jp) * w;
-            g += (jt * r) * w;
+            let jp = SMatrix::<f64, 2, P>::from_fn(|row, col| j[(row, idx[col])] * w.sqrt());
+            // The upper triangle of JᵀWJ (mirrored below), and JᵀWr.
+            for col in 0..P {
+                let (u, v) = (jp[(0, col)], jp[(1, col)]);
+                for row in 0..=col {
+                    a[(row, col)] += jp[(0, row)] * u + jp[(1, row)] * v;
+                }
+                g[col] += (u * r.x + v * r.y) * w.sqrt();
+            }
+        }
+        for col in 0..P {
+            for row in col + 1..P {
+                a[(row, col)] = a[(col, row)];
+            }
         }
         Some((a, g, 0.5 * c))
     }
@@ -790,6 +800,63 @@ fn run_lm_merging(
 /// `(JᵀJ)⁻¹` restricted to the `estimated` parameters (zero rows/columns elsewhere), and
 /// whether some direction is unobservable. See the module doc for the method.
 pub(crate) fn unit_covariance(
+    jtj: &SMatrix<f64, FULL_PARAMETERS, FULL_PARAMETERS>,
+    estimated: &[bool; FULL_PARAMETERS],
+) -> (SMatrix<f64, FULL_PARAMETERS, FULL_PARAMETERS>, bool) {
+    // The usual case first, on the estimated block at its fixed size: the same numbers
+    // as the 13×13 embedding with an identity on the held parameters, at a fraction of
+    // the cost. Dead or singular directions take the eigen-decomposition below.
+    let idx: Vec<usize> = (0..FULL_PARAMETERS).filter(|&k| estimated[k]).collect();
+    macro_rules! dispatch {
+        ($($p:literal),*) => {
+            match idx.len() {
+                $($p => {
+                    let sub = SMatrix::<f64, $p, $p>::from_fn(|i, j| jtj[(idx[i], idx[j])]);
+                    if let Some((inv, unobservable)) = scaled_inverse(&sub) {
+                        let mut out = SMatrix::<f64, FULL_PARAMETERS, FULL_PARAMETERS>::zeros();
+                        for i in 0..$p {
+                            for j in 0..$p {
+                                out[(idx[i], idx[j])] = inv[(i, j)];
+                            }
+                        }
+                        return (out, unobservable);
+                    }
+                })*
+                _ => {}
+            }
+        };
+    }
+    dispatch!(1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13);
+    unit_covariance_eigen(jtj, estimated)
+}
+
+/// The Jacobi-scaled Cholesky inverse of a normal matrix, and whether its variance
+/// inflation marks a direction unobservable; `None` when a parameter does not act on the
+/// data or the matrix is not positive definite.
+fn scaled_inverse<const N: usize>(jtj: &SMatrix<f64, N, N>) -> Option<(SMatrix<f64, N, N>, bool)> {
+    let mut d = SVector::<f64, N>::zeros();
+    for k in 0..N {
+        let v = jtj[(k, k)];
+        if !(v > 0.0 && v.is_finite()) {
+            return None;
+        }
+        d[k] = 1.0 / v.sqrt();
+    }
+    let s = SMatrix::<f64, N, N>::from_fn(|i, j| jtj[(i, j)] * d[i] * d[j]);
+    let inv = Cholesky::new(s)?.inverse();
+    if !(0..N).all(|k| inv[(k, k)].is_finite() && inv[(k, k)] > 0.0) {
+        return None;
+    }
+    let vif = (0..N).map(|k| inv[(k, k)]).fold(0.0, f64::max);
+    Some((
+        SMatrix::<f64, N, N>::from_fn(|i, j| inv[(i, j)] * d[i] * d[j]),
+        !(vif <= UNOBSERVABLE_VIF),
+    ))
+}
+
+/// [`unit_covariance`] on the 13×13 embedding, with the eigenvalue floor for singular
+/// matrices.
+fn unit_covariance_eigen(
     jtj: &SMatrix<f64, FULL_PARAMETERS, FULL_PARAMETERS>,
     estimated: &[bool; FULL_PARAMETERS],
 ) -> (SMatrix<f64, FULL_PARAMETERS, FULL_PARAMETERS>, bool) {

@@ -14,7 +14,7 @@ pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
 
-/// The rotation nearest to `m` in the Frobenius norm (SVD projection, det = +1).
+/// The rotation nearest to `m` in the Frobenius norm (the orthogonal polar factor, det = +1).
 ///
 /// Fails with [`Error::NonFinite`] on NaN/inf and [`Error::Degenerate`] when `m` is zero.
 pub fn nearest_rotation(m: &Matrix3<f64>) -> Result<Matrix3<f64>> {
@@ -24,6 +24,27 @@ pub fn nearest_rotation(m: &Matrix3<f64>) -> Result<Matrix3<f64>> {
             what: "nearest_rotation",
             reason: "the matrix is zero".into(),
         });
+    }
+    // The rotation is the orthogonal polar factor when det > 0; Newton's iteration
+    // X ← (X + X⁻ᵀ)/2 (Higham 1986) reaches it to working precision in a few steps for
+    // the nearly orthogonal matrices the solvers produce, far cheaper than an SVD.
+    if m.determinant() > 0.0 {
+        let mut x = *m;
+        for _ in 0..32 {
+            let Some(inv) = x.try_inverse() else { break };
+            let next = (x + inv.transpose()) * 0.5;
+            let change = (next - x).norm();
+            x = next;
+            if change <= 1e-9 {
+                // Quadratic convergence: one more step is exact to working precision.
+                let Some(inv) = x.try_inverse() else { break };
+                x = (x + inv.transpose()) * 0.5;
+                if x.iter().all(|v| v.is_finite()) && x.determinant() > 0.0 {
+                    return Ok(x);
+                }
+                break;
+            }
+        }
     }
     let svd = m.svd(true, true);
     let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {
