@@ -4,7 +4,7 @@
 
 use nalgebra::{Matrix3, Matrix4, Vector2, Vector3};
 use numpy::ndarray::Array2;
-use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLikeDyn, PyUntypedArrayMethods};
+use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLikeDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
 use crate::errors::invalid;
@@ -13,6 +13,27 @@ use crate::errors::invalid;
 fn as_f64<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<PyArrayLikeDyn<'py, f64, AllowTypeChange>> {
     obj.extract::<PyArrayLikeDyn<'py, f64, AllowTypeChange>>()
         .map_err(|e| pyo3::exceptions::PyTypeError::new_err(format!("{name}: expected an array of numbers ({e})")))
+}
+
+/// The shape and the row-major values of `obj` as float64. A float64 ndarray is read in
+/// place (one memcpy when C-contiguous); anything else goes through `numpy.asarray`.
+fn read_f64(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(Vec<usize>, Vec<f64>)> {
+    if let Ok(a) = obj.cast::<numpy::PyArrayDyn<f64>>() {
+        let ro = a.try_readonly().map_err(|e| invalid(name, e.to_string()))?;
+        let shape = ro.shape().to_vec();
+        // ndarray's as_slice is Some only in standard (C) order; numpy's would also
+        // accept Fortran order, whose memory is not row-major.
+        let view = ro.as_array();
+        let data = match view.as_slice() {
+            Some(s) => s.to_vec(),
+            None => view.iter().copied().collect(),
+        };
+        return Ok((shape, data));
+    }
+    let arr = as_f64(obj, name)?;
+    let shape = arr.shape().to_vec();
+    let data = arr.as_array().iter().copied().collect();
+    Ok((shape, data))
 }
 
 fn shape_str(shape: &[usize]) -> String {
@@ -26,8 +47,7 @@ fn shape_str(shape: &[usize]) -> String {
 
 /// Reads a (rows, cols) float64 array (rows free when `rows` is None), checking finiteness.
 pub fn matrix(obj: &Bound<'_, PyAny>, name: &str, rows: Option<usize>, cols: usize) -> PyResult<(usize, Vec<f64>)> {
-    let arr = as_f64(obj, name)?;
-    let shape = arr.shape().to_vec();
+    let (shape, data) = read_f64(obj, name)?;
     let want = match rows {
         Some(r) => format!("({r}, {cols})"),
         None => format!("(N, {cols})"),
@@ -38,21 +58,15 @@ pub fn matrix(obj: &Bound<'_, PyAny>, name: &str, rows: Option<usize>, cols: usi
             format!("has shape {}, expected {want}", shape_str(&shape)),
         ));
     }
-    let view = arr.as_array();
-    let mut out = Vec::with_capacity(shape[0] * cols);
-    for (i, v) in view.iter().enumerate() {
-        if !v.is_finite() {
-            return Err(invalid(name, format!("has a non-finite value ({v}) at flat index {i}")));
-        }
-        out.push(*v);
+    if let Some((i, v)) = data.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(invalid(name, format!("has a non-finite value ({v}) at flat index {i}")));
     }
-    Ok((shape[0], out))
+    Ok((shape[0], data))
 }
 
 /// Reads a 1-D float64 array of length `len` (any length when None).
 pub fn vector(obj: &Bound<'_, PyAny>, name: &str, len: Option<usize>) -> PyResult<Vec<f64>> {
-    let arr = as_f64(obj, name)?;
-    let shape = arr.shape().to_vec();
+    let (shape, out) = read_f64(obj, name)?;
     if shape.len() != 1 || len.is_some_and(|l| l != shape[0]) {
         let want = len.map_or("(N,)".to_string(), |l| format!("({l},)"));
         return Err(invalid(
@@ -60,7 +74,6 @@ pub fn vector(obj: &Bound<'_, PyAny>, name: &str, len: Option<usize>) -> PyResul
             format!("has shape {}, expected {want}", shape_str(&shape)),
         ));
     }
-    let out: Vec<f64> = arr.as_array().iter().copied().collect();
     if let Some((i, v)) = out.iter().enumerate().find(|(_, v)| !v.is_finite()) {
         return Err(invalid(name, format!("has a non-finite value ({v}) at index {i}")));
     }

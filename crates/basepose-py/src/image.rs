@@ -38,7 +38,12 @@ pub fn image_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<GrayImage> {
     let (Ok(hu), Ok(wu)) = (hu, wu) else {
         return Err(invalid(name, format!("image of {h}x{w} pixels is too large")));
     };
-    let data: Vec<u8> = arr.as_array().iter().copied().collect();
+    // One memcpy for a C-contiguous image; strided views are gathered in row order.
+    let view = arr.as_array();
+    let data: Vec<u8> = match view.as_slice() {
+        Some(s) => s.to_vec(),
+        None => view.iter().copied().collect(),
+    };
     GrayImage::new(wu, hu, data).py_err()
 }
 
