@@ -4,7 +4,7 @@
 #   (a) a venv of its own (.venv-bench) with maturin, numpy, opencv-python-headless, pin
 #       and, where it installs, poselib;
 #   (b) the Python extension built in release into that venv;
-#   (c) the criterion benches (estimate, fk, detect) with short settings;
+#   (c) the criterion benches (estimate, fk, detect, locate) with short settings;
 #   (d) benches/compare.py: the same problems through basepose, OpenCV, PoseLib, Pinocchio;
 #   (e) BENCHMARKS.md from (c) and (d).
 # Honours CARGO_TARGET_DIR (default ./target).
@@ -34,7 +34,7 @@ T_WHEEL=$((SECONDS - t0))
 step "(c) criterion benches (short settings)"
 t0=$SECONDS
 rm -rf "$TARGET/criterion" # read only this run's medians
-cargo bench --bench estimate --bench fk --bench detect -- --warm-up-time 1 --measurement-time 3 \
+cargo bench --bench estimate --bench fk --bench detect --bench locate -- --warm-up-time 1 --measurement-time 3 \
   >"$TARGET/bench-criterion.log"
 T_CRIT=$((SECONDS - t0))
 
@@ -43,7 +43,15 @@ t0=$SECONDS
 "$VENV/bin/python" benches/compare.py --criterion-dir "$TARGET/criterion" --out "$TARGET/compare.md"
 T_CMP=$((SECONDS - t0))
 
-step "(e) BENCHMARKS.md"
+step "(e) accuracy runs of the test suite (fixed seeds)"
+cargo test -p basepose-core --lib accuracy_at_the_cramer_rao_bound_full -- --nocapture --test-threads 1 \
+  2>/dev/null | grep -E "^(paper view|rolled bolt|random)" >"$TARGET/accuracy-crlb.txt" || true
+cargo test -p basepose-core --lib end_to_end_base_error -- --nocapture 2>/dev/null \
+  | grep -E "^base position RMS" >"$TARGET/accuracy-e2e.txt" || true
+cargo test -p basepose-core --lib -- --ignored hundred --nocapture 2>/dev/null \
+  | grep -vE "^(running|test |$)|test result|Finished|Running" >"$TARGET/accuracy-detect.txt" || true
+
+step "(f) BENCHMARKS.md"
 {
   cat <<EOF
 # Benchmarks
@@ -63,7 +71,7 @@ python3 -m venv .venv-bench
 .venv-bench/bin/python -m pip install maturin numpy opencv-python-headless pin
 .venv-bench/bin/python -m pip install poselib          # optional: skipped if it fails
 VIRTUAL_ENV=\$PWD/.venv-bench .venv-bench/bin/maturin develop --release -m crates/basepose-py/Cargo.toml
-cargo bench --bench estimate --bench fk --bench detect -- --warm-up-time 1 --measurement-time 3
+cargo bench --bench estimate --bench fk --bench detect --bench locate -- --warm-up-time 1 --measurement-time 3
 .venv-bench/bin/python benches/compare.py --criterion-dir target/criterion --out compare.md
 \`\`\`
 
@@ -73,5 +81,23 @@ end of the comparison, in "Targets".
 
 EOF
   cat "$TARGET/compare.md"
+  printf '\n## Accuracy from the test suite (fixed seeds)\n\n'
+  printf '### Refined estimate against the Cramér-Rao bound\n\n'
+  printf '`cargo test -p basepose-core --lib accuracy_at_the_cramer_rao_bound_full -- --nocapture`: 500 trials per row,\n'
+  printf 'uniform pixel noise of standard deviation σ. Each entry is *measured RMS / bound*: f and T relative\n'
+  printf '(fraction of f and of |T|), R in degrees; "lin T" is the linear solver alone (RMS and median); NEES is the\n'
+  printf 'mean normalised estimation error squared (8 parameters, 6 with known f, S); z the per-parameter RMS\n'
+  printf 'z-scores; "missed" the trials whose cost exceeded LM-from-the-truth by more than 1 %%; "fail" the\n'
+  printf 'linear/refined failures. The paper views are near-critical (f poorly determined), hence their large\n'
+  printf 'full NEES at larger noise while the z-scores stay near 1.\n\n```\n'
+  cat "$TARGET/accuracy-crlb.txt"
+  printf '```\n\n### End to end (render → detect → estimate with f, S free → base pose)\n\n'
+  printf '`cargo test -p basepose-core --lib end_to_end_base_error -- --nocapture` (16 frames of the demo scene,\n'
+  printf '2 grey levels of image noise; the issue asks for at most 1.3× the second figure):\n\n```\n'
+  cat "$TARGET/accuracy-e2e.txt"
+  printf '```\n\n### Vertex detection on 100 random views\n\n'
+  printf '`cargo test -p basepose-core --lib -- --ignored hundred --nocapture`:\n\n```\n'
+  cat "$TARGET/accuracy-detect.txt"
+  printf '```\n'
 } >BENCHMARKS.md
 step "wrote BENCHMARKS.md (${SECONDS} s in all)"

@@ -1,0 +1,60 @@
+//! The whole job from image bytes: decode a 768×494 PNG of the paper's 150° view seen by
+//! the youBot-class arm, detect, label, estimate (f, S free and known), FK, base pose.
+#![allow(clippy::expect_used, clippy::unwrap_used)]
+use basepose::decode_image;
+use basepose::hexagon::DetectOptions;
+use basepose::locate::Locator;
+use basepose::render::{render_target, Antialias, RenderOptions};
+use basepose::scene::ArmScene;
+use criterion::{criterion_group, criterion_main, Criterion};
+use std::hint::black_box;
+
+fn bench(c: &mut Criterion) {
+    let s = ArmScene::paper_150_youbot().expect("demo scene");
+    let opts = RenderOptions {
+        antialias: Antialias::Exact,
+        noise_sigma: 2.0,
+        seed: 1,
+        ..RenderOptions::default()
+    };
+    let img = render_target(
+        &s.view.points,
+        &s.view.sensor,
+        &s.view.intrinsics,
+        &s.view.ref_from_camera,
+        &opts,
+    )
+    .expect("render");
+    let png = img.to_png().expect("png");
+    let free = Locator {
+        sensor: s.view.sensor,
+        intrinsics: None,
+        target_points: s.view.points.clone(),
+        chain: s.chain.clone(),
+        hand_from_camera: s.hand_from_camera,
+        commanded_ref_from_base: Some(s.ref_from_base),
+        sigma_px: Some(0.01),
+        floor_height: 0.0,
+        detect: DetectOptions::default(),
+    };
+    let known = Locator {
+        intrinsics: Some(s.view.intrinsics),
+        ..free.clone()
+    };
+    c.bench_function("locate from PNG bytes (f, S free)", |b| {
+        b.iter(|| free.locate(&decode_image(black_box(&png)).unwrap(), &s.joints).unwrap())
+    });
+    c.bench_function("locate from PNG bytes (known f, S)", |b| {
+        b.iter(|| {
+            known
+                .locate(&decode_image(black_box(&png)).unwrap(), &s.joints)
+                .unwrap()
+        })
+    });
+    c.bench_function("decode PNG 768x494", |b| {
+        b.iter(|| decode_image(black_box(&png)).unwrap())
+    });
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
