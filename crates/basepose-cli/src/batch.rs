@@ -134,10 +134,11 @@ fn num(v: f64) -> String {
     }
 }
 
-fn csv(frames: &[Frame], names: &[String]) -> String {
-    let mut s = String::from(
-        "image,status,x_m,y_m,yaw_rad,std_x_m,std_y_m,std_yaw_rad,\
-correction_dx_m,correction_dy_m,correction_dyaw_rad,camera_rms_px",
+fn csv(frames: &[Frame], names: &[String], u: &crate::output::Lengths) -> String {
+    let n = u.name;
+    let mut s = format!(
+        "image,status,x_{n},y_{n},yaw_rad,std_x_{n},std_y_{n},std_yaw_rad,\
+correction_dx_{n},correction_dy_{n},correction_dyaw_rad,camera_rms_px"
     );
     for n in names {
         s.push(',');
@@ -151,9 +152,9 @@ correction_dx_m,correction_dy_m,correction_dyaw_rad,camera_rms_px",
                 let (x, y, yaw) = l.planar;
                 let (sx, sy, syaw) = l.planar_std;
                 cells.push("ok".into());
-                cells.extend([x, y, yaw, sx, sy, syaw].map(num));
+                cells.extend([u.of(x), u.of(y), yaw, u.of(sx), u.of(sy), syaw].map(num));
                 match l.correction {
-                    Some((dx, dy, dyaw)) => cells.extend([dx, dy, dyaw].map(num)),
+                    Some((dx, dy, dyaw)) => cells.extend([u.of(dx), u.of(dy), dyaw].map(num)),
                     None => cells.extend([String::new(), String::new(), String::new()]),
                 }
                 cells.push(num(l.camera.rms_px));
@@ -177,15 +178,16 @@ correction_dx_m,correction_dy_m,correction_dyaw_rad,camera_rms_px",
     s
 }
 
-fn frame_json(f: &Frame) -> serde_json::Value {
+fn frame_json(f: &Frame, u: &crate::output::Lengths) -> serde_json::Value {
     match &f.result {
         Ok(l) => json!({
             "image": f.image,
             "status": "ok",
             "joints": f.joints,
-            "planar": [l.planar.0, l.planar.1, l.planar.2],
-            "planar_std": [l.planar_std.0, l.planar_std.1, l.planar_std.2],
-            "correction": l.correction.map(|c| [c.0, c.1, c.2]),
+            "units": u.name,
+            "planar": [u.of(l.planar.0), u.of(l.planar.1), l.planar.2],
+            "planar_std": [u.of(l.planar_std.0), u.of(l.planar_std.1), l.planar_std.2],
+            "correction": l.correction.map(|c| [u.of(c.0), u.of(c.1), c.2]),
             "camera_rms_px": l.camera.rms_px,
         }),
         Err(e) => json!({"image": f.image, "status": "error", "error": e, "joints": f.joints}),
@@ -194,7 +196,15 @@ fn frame_json(f: &Frame) -> serde_json::Value {
 
 /// `basepose batch`. Exit 0 when at least one frame was located (failed frames are in
 /// the CSV and the summary), 1 when every frame failed.
-pub fn run(config: &Path, images: &Path, joints: &Path, out: &Path, format: Format) -> Result<(), Fail> {
+pub fn run(
+    config: &Path,
+    images: &Path,
+    joints: &Path,
+    out: &Path,
+    format: Format,
+    units: Option<crate::output::LengthUnit>,
+) -> Result<(), Fail> {
+    let u = crate::output::Lengths::from_metres(units);
     let cfg = Config::load(config)?;
     let loc = locator(&cfg, config)?;
     let table = read_joints(joints)?;
@@ -238,14 +248,14 @@ pub fn run(config: &Path, images: &Path, joints: &Path, out: &Path, format: Form
             images.display()
         )),
     }));
-    std::fs::write(out, csv(&results, &table.names)).processing(format!("cannot write {}", out.display()))?;
+    std::fs::write(out, csv(&results, &table.names, &u)).processing(format!("cannot write {}", out.display()))?;
     let ok = results.iter().filter(|f| f.result.is_ok()).count();
     let failed = results.len() - ok;
     match format {
         Format::Json => println!(
             "{}",
             json!({"csv": out.display().to_string(), "ok": ok, "failed": failed,
-                   "frames": results.iter().map(frame_json).collect::<Vec<_>>()})
+                   "frames": results.iter().map(|f| frame_json(f, &u)).collect::<Vec<_>>()})
         ),
         Format::Human => {
             for f in &results {

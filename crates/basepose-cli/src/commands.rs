@@ -11,7 +11,7 @@ use serde_json::json;
 
 use crate::config::Config;
 use crate::fail::{Fail, FailExt};
-use crate::output::{self, Format};
+use crate::output::{self, Format, LengthUnit, Lengths};
 
 /// Parses `--joints q1,q2,...`.
 pub fn parse_joints(text: &str) -> Result<Vec<f64>, Fail> {
@@ -44,14 +44,20 @@ pub(crate) fn joints_or_config(joints: Option<&str>, cfg: &Config, file: &Path) 
 }
 
 fn mat_json(p: &Pose) -> serde_json::Value {
-    let m = p.to_matrix();
+    mat_json_in(p, &Lengths::from_metres(None))
+}
+
+/// A pose as a 4×4 JSON array with its translation in the printed unit.
+fn mat_json_in(p: &Pose, u: &Lengths) -> serde_json::Value {
+    let scaled = Pose::new(p.rotation, p.translation * u.factor);
+    let m = scaled.to_matrix();
     json!((0..4)
         .map(|i| (0..4).map(|j| m[(i, j)]).collect::<Vec<_>>())
         .collect::<Vec<_>>())
 }
 
 /// `basepose solve`.
-pub fn solve(config: &Path, pixels: &Path, format: Format) -> Result<(), Fail> {
+pub fn solve(config: &Path, pixels: &Path, format: Format, units: Option<LengthUnit>) -> Result<(), Fail> {
     let cfg = Config::load(config)?;
     let px = crate::pixels::read_pixels(pixels)?;
     let sensor = cfg.sensor().usage(format!("config {}: [camera]", config.display()))?;
@@ -70,10 +76,10 @@ pub fn solve(config: &Path, pixels: &Path, format: Format) -> Result<(), Fail> {
         pixels.display(),
         config.display()
     ))?;
-    let units = cfg.target.units.name();
+    let units = Lengths::from_unit(cfg.target.units.metres(), cfg.target.units.name(), units);
     match format {
-        Format::Json => println!("{}", output::estimate_json(&est, units)),
-        Format::Human => print!("{}", output::estimate_table(&est, units)),
+        Format::Json => println!("{}", output::estimate_json(&est, &units)),
+        Format::Human => print!("{}", output::estimate_table(&est, &units)),
     }
     Ok(())
 }
@@ -110,7 +116,9 @@ pub fn locate(
     joints: Option<&str>,
     annotate: Option<&Path>,
     format: Format,
+    units: Option<LengthUnit>,
 ) -> Result<(), Fail> {
+    let u = Lengths::from_metres(units);
     let cfg = Config::load(config)?;
     let loc = locator(&cfg, config)?;
     let q = joints_or_config(joints, &cfg, config)?;
@@ -127,49 +135,49 @@ pub fn locate(
         .processing("reprojecting the model")?;
         crate::draw::annotate(&img, &l.vertices, &reproj, loc.sensor.cx, loc.sensor.cy, path)?;
     }
-    let (x, y, yaw) = l.planar;
-    let (sx, sy, syaw) = l.planar_std;
+    let (x, y, yaw) = (u.of(l.planar.0), u.of(l.planar.1), l.planar.2);
+    let (sx, sy, syaw) = (u.of(l.planar_std.0), u.of(l.planar_std.1), l.planar_std.2);
+    let correction = l.correction.map(|c| (u.of(c.0), u.of(c.1), c.2));
+    let n = u.name;
     match format {
         Format::Json => {
+            // The covariance stays in metres and radians (SI), like the URDF.
             let cov: Vec<Vec<f64>> = (0..6)
                 .map(|i| (0..6).map(|j| l.base_covariance[(i, j)]).collect())
                 .collect();
             let doc = json!({
                 "image": image.display().to_string(),
-                "ref_from_base": mat_json(&l.ref_from_base),
-                "base_covariance": cov,
+                "units": n,
+                "ref_from_base": mat_json_in(&l.ref_from_base, &u),
+                "base_covariance_si": cov,
                 "planar": [x, y, yaw],
                 "planar_std": [sx, sy, syaw],
-                "correction": l.correction.map(|c| [c.0, c.1, c.2]),
-                "out_of_plane": {"dz_m": l.out_of_plane.dz, "roll": l.out_of_plane.roll, "pitch": l.out_of_plane.pitch},
+                "correction": correction.map(|c| [c.0, c.1, c.2]),
+                "out_of_plane": {"dz": u.of(l.out_of_plane.dz), "roll": l.out_of_plane.roll, "pitch": l.out_of_plane.pitch},
                 "vertices": l.vertices.iter().map(|v| [v.x, v.y]).collect::<Vec<_>>(),
-                "camera": output::estimate_json(&l.camera, "m"),
+                "camera": output::estimate_json(&l.camera, &u),
             });
             println!("{doc}");
         }
         Format::Human => {
-            println!(
-                "base x, y       {x:.4}, {y:.4} m  (± {:.3}, {:.3} mm)",
-                sx * 1e3,
-                sy * 1e3
-            );
+            println!("base x, y       {x:.4}, {y:.4} {n}  (± {sx:.5}, {sy:.5} {n})");
             println!(
                 "base yaw        {:.3} deg (± {:.3})",
                 yaw.to_degrees(),
                 syaw.to_degrees()
             );
-            if let Some((dx, dy, dyaw)) = l.correction {
+            if let Some((dx, dy, dyaw)) = correction {
                 println!(
-                    "correction      dx {dx:.4} m, dy {dy:.4} m, dyaw {:.3} deg",
+                    "correction      dx {dx:.4} {n}, dy {dy:.4} {n}, dyaw {:.3} deg",
                     dyaw.to_degrees()
                 );
             }
             println!(
-                "out of plane    dz {:.4} m, tilt {:.3} deg",
-                l.out_of_plane.dz,
+                "out of plane    dz {:.4} {n}, tilt {:.3} deg",
+                u.of(l.out_of_plane.dz),
                 l.out_of_plane.tilt.to_degrees()
             );
-            print!("{}", output::estimate_table(&l.camera, "m"));
+            print!("{}", output::estimate_table(&l.camera, &u));
         }
     }
     Ok(())
@@ -244,16 +252,25 @@ pub fn render(
 }
 
 /// `basepose fk`.
-pub fn fk(urdf: &Path, base_link: &str, tip: &str, joints: &str, format: Format) -> Result<(), Fail> {
+pub fn fk(
+    urdf: &Path,
+    base_link: &str,
+    tip: &str,
+    joints: &str,
+    format: Format,
+    units: Option<LengthUnit>,
+) -> Result<(), Fail> {
+    let u = Lengths::from_metres(units);
     let chain = SerialChain::from_urdf_file(urdf, base_link, tip).usage(format!("--urdf {}", urdf.display()))?;
     let q = parse_joints(joints)?;
     let p = chain.base_from_tip(&q).usage("--joints")?;
-    let t = p.translation;
+    let t = p.translation * u.factor;
+    let n = u.name;
     let [r, pi, y] = rpy(&p.rotation);
     match format {
         Format::Json => println!(
             "{}",
-            json!({"base_from_tip": mat_json(&p), "xyz": [t.x, t.y, t.z], "rpy": [r, pi, y],
+            json!({"base_from_tip": mat_json_in(&p, &u), "units": n, "xyz": [t.x, t.y, t.z], "rpy": [r, pi, y],
                    "quat_xyzw": quat_xyzw(&p.rotation), "joint_names": chain.joint_names()})
         ),
         Format::Human => {
@@ -262,9 +279,9 @@ pub fn fk(urdf: &Path, base_link: &str, tip: &str, joints: &str, format: Format)
                 chain.dof(),
                 chain.joint_names().join(", ")
             );
-            println!("xyz  {:.6} {:.6} {:.6} m", t.x, t.y, t.z);
+            println!("xyz  {:.6} {:.6} {:.6} {n}", t.x, t.y, t.z);
             println!("rpy  {r:.6} {pi:.6} {y:.6} rad");
-            let m = p.to_matrix();
+            let m = Pose::new(p.rotation, t).to_matrix();
             for i in 0..4 {
                 println!(
                     "  [{:>10.6} {:>10.6} {:>10.6} {:>10.6}]",

@@ -24,6 +24,11 @@ use crate::output::Format;
 #[derive(Debug, Parser)]
 #[command(name = "basepose", version, about)]
 struct Cli {
+    /// Unit of the printed lengths (base pose, its std, corrections, FK, camera centre):
+    /// m, cm or mm. Default: metres, and the target's unit for `solve`. Covariances
+    /// stay in SI units; `demo` and `sweep` print fixed units (mm and relative errors).
+    #[arg(long, global = true, value_enum)]
+    units: Option<output::LengthUnit>,
     #[command(subcommand)]
     command: Command,
 }
@@ -174,16 +179,17 @@ enum Command {
 }
 
 fn run(cli: Cli) -> Result<(), Fail> {
+    let units = cli.units;
     match cli.command {
         Command::Demo { out, format } => demo::run(&out, format),
-        Command::Solve { config, pixels, format } => commands::solve(&config, &pixels, format),
+        Command::Solve { config, pixels, format } => commands::solve(&config, &pixels, format, units),
         Command::Locate {
             config,
             image,
             joints,
             annotate,
             format,
-        } => commands::locate(&config, &image, joints.as_deref(), annotate.as_deref(), format),
+        } => commands::locate(&config, &image, joints.as_deref(), annotate.as_deref(), format, units),
         Command::Render {
             config,
             joints,
@@ -220,18 +226,38 @@ fn run(cli: Cli) -> Result<(), Fail> {
             joints,
             out,
             format,
-        } => batch::run(&config, &images, &joints, &out, format),
+        } => batch::run(&config, &images, &joints, &out, format, units),
         Command::Fk {
             urdf,
             base,
             tip,
             joints,
             format,
-        } => commands::fk(&urdf, &base, &tip, &joints, format),
+        } => commands::fk(&urdf, &base, &tip, &joints, format, units),
     }
 }
 
+/// Output piped into a program that stops reading (`| head`) makes `println!` panic; exit
+/// quietly with the shell's SIGPIPE status instead. Any other panic is a bug: one line,
+/// no backtrace.
+fn install_panic_hook() {
+    std::panic::set_hook(Box::new(|info| {
+        let msg = info
+            .payload()
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| info.payload().downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if msg.contains("failed printing to stdout") {
+            std::process::exit(141);
+        }
+        eprintln!("basepose: internal error (please report): {msg}");
+        std::process::exit(1);
+    }));
+}
+
 fn main() -> ExitCode {
+    install_panic_hook();
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {

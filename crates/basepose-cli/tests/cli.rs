@@ -216,7 +216,8 @@ fn render_then_locate_recovers_the_commanded_base() {
     }
     let c = &v["correction"];
     assert!(c[0].as_f64().unwrap().abs() < 5e-4 && c[1].as_f64().unwrap().abs() < 5e-4);
-    assert_eq!(v["base_covariance"].as_array().unwrap().len(), 6);
+    assert_eq!(v["base_covariance_si"].as_array().unwrap().len(), 6);
+    assert_eq!(v["units"], "m");
     let png = image::open(&ann).expect("annotated");
     assert_eq!((png.width(), png.height()), (768, 494));
 }
@@ -582,4 +583,68 @@ fn batch_bad_input() {
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("joints.csv line 2"), "{err}");
+}
+
+#[test]
+fn units_option_scales_printed_lengths() {
+    let urdf = "crates/basepose-core/data/robots/ur5.urdf";
+    let args = [
+        "fk",
+        "--urdf",
+        urdf,
+        "--base",
+        "base_footprint",
+        "--tip",
+        "tool0",
+        "--joints",
+        "0.1,-1.2,0.5,0.3,-0.4,2",
+        "--format",
+        "json",
+    ];
+    let m = json_of(&basepose(&args));
+    let mut mm_args = args.to_vec();
+    mm_args.extend(["--units", "mm"]);
+    let mm = json_of(&basepose(&mm_args));
+    assert_eq!(mm["units"], "mm");
+    for k in 0..3 {
+        let (a, b) = (m["xyz"][k].as_f64().unwrap(), mm["xyz"][k].as_f64().unwrap());
+        assert!((b - 1000.0 * a).abs() < 1e-9, "{a} m vs {b} mm");
+    }
+    // solve prints in the target's unit (cm) by default, converted on request.
+    let s = [
+        "solve",
+        "--config",
+        "examples/paper.toml",
+        "--pixels",
+        "examples/paper_150_pixels.csv",
+        "--format",
+        "json",
+    ];
+    let cm = json_of(&basepose(&s));
+    let mut s_m = s.to_vec();
+    s_m.extend(["--units", "m"]);
+    let metres = json_of(&basepose(&s_m));
+    assert_eq!(
+        (cm["units"].as_str(), metres["units"].as_str()),
+        (Some("cm"), Some("m"))
+    );
+    let (a, b) = (
+        cm["camera_centre"][2].as_f64().unwrap(),
+        metres["camera_centre"][2].as_f64().unwrap(),
+    );
+    assert!((a / 100.0 - b).abs() < 1e-12);
+    let out = basepose(&[
+        "fk",
+        "--urdf",
+        urdf,
+        "--base",
+        "base_footprint",
+        "--tip",
+        "tool0",
+        "--joints",
+        "0,0,0,0,0,0",
+        "--units",
+        "km",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
 }
