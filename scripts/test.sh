@@ -31,5 +31,12 @@ VIRTUAL_ENV="$PWD/.venv" PATH="$PWD/.venv/bin:$PATH" \
 step "stubs checked against the built module (mypy.stubtest)"
 .venv/bin/python -m mypy.stubtest basepose._basepose --allowlist crates/basepose-py/stubtest-allowlist.txt
 
+step "the wheel installs into a fresh venv and imports"
+rm -rf target/wheel-check && mkdir -p target/wheel-check
+.venv/bin/maturin build --quiet --profile dev -m crates/basepose-py/Cargo.toml --out target/wheel-check
+python3 -m venv target/wheel-check/venv
+target/wheel-check/venv/bin/python -m pip install --quiet --disable-pip-version-check target/wheel-check/basepose-*.whl
+(cd target/wheel-check && venv/bin/python -c "import basepose, numpy; s = basepose.Sensor.paper(); print('wheel ok: basepose', basepose.__version__, 'numpy', numpy.__version__, s)")
+
 step "pytest"
 .venv/bin/python -m pytest -q crates/basepose-py/tests
