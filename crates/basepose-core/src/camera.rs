@@ -205,6 +205,21 @@ impl Distortion {
         (Vector2::new(xd, yd), j)
     }
 
+    /// `∂(x_d, y_d)/∂(k1, k2, p1, p2, k3)` at a normalised point, one pair per coefficient.
+    #[inline]
+    pub fn coefficient_jacobian(n: &Vector2<f64>) -> [(f64, f64); 5] {
+        let (x, y) = (n.x, n.y);
+        let r2 = x * x + y * y;
+        let (r4, xy2) = (r2 * r2, 2.0 * x * y);
+        [
+            (x * r2, y * r2),
+            (x * r4, y * r4),
+            (xy2, r2 + 2.0 * y * y),
+            (r2 + 2.0 * x * x, xy2),
+            (x * r4 * r2, y * r4 * r2),
+        ]
+    }
+
     /// Inverts [`Distortion::distort`] by Gauss-Newton (converges in a few steps for the
     /// distortion of real lenses); fails when it does not converge to `1e-12`.
     pub fn undistort(&self, pd: &Vector2<f64>) -> Result<Vector2<f64>> {
@@ -443,17 +458,7 @@ pub fn project_with_full_jacobian(
     j[(0, 1)] = intr.focal_mm * nd.x / sensor.dx;
     j.fixed_view_mut::<2, 3>(0, 2).copy_from(&(dpix_dpc * dpc_dtheta));
     j.fixed_view_mut::<2, 3>(0, 5).copy_from(&(-dpix_dpc * rt));
-    let (x, y) = (n.x, n.y);
-    let r2 = x * x + y * y;
-    let (r4, xy2) = (r2 * r2, 2.0 * x * y);
-    let cols = [
-        (x * r2, y * r2),
-        (x * r4, y * r4),
-        (xy2, r2 + 2.0 * y * y),
-        (r2 + 2.0 * x * x, xy2),
-        (x * r4 * r2, y * r4 * r2),
-    ];
-    for (k, (a, b)) in cols.into_iter().enumerate() {
+    for (k, (a, b)) in Distortion::coefficient_jacobian(&n).into_iter().enumerate() {
         j[(0, 8 + k)] = fx * a;
         j[(1, 8 + k)] = fy * b;
     }

@@ -439,17 +439,7 @@ impl Chart {
         }
         j.set_column(7, &dk);
         if !intr.distortion.is_zero() || self.distortion_free {
-            let (x, y) = (n.x, n.y);
-            let r2 = x * x + y * y;
-            let (r4, xy2) = (r2 * r2, 2.0 * x * y);
-            let cols = [
-                (x * r2, y * r2),
-                (x * r4, y * r4),
-                (xy2, r2 + 2.0 * y * y),
-                (r2 + 2.0 * x * x, xy2),
-                (x * r4 * r2, y * r4 * r2),
-            ];
-            for (k, (a, b)) in cols.into_iter().enumerate() {
+            for (k, (a, b)) in Distortion::coefficient_jacobian(&n).into_iter().enumerate() {
                 j[(0, 8 + k)] = fx * a;
                 j[(1, 8 + k)] = fy * b;
             }

@@ -212,30 +212,16 @@ fn detect_hexagon_batch<'py>(
         .map(|(i, im)| image_arg(im, &format!("images[{i}]")))
         .collect::<PyResult<_>>()?;
     let results = py.detach(|| {
-        let threads = std::thread::available_parallelism()
-            .map_or(1, |n| n.get())
-            .min(imgs.len().max(1));
-        let chunk = imgs.len().div_ceil(threads).max(1);
-        std::thread::scope(|scope| {
-            let handles: Vec<_> = imgs
-                .chunks(chunk)
-                .map(|part| {
-                    let o = &opts;
-                    scope.spawn(move || part.iter().map(|im| hexagon::detect_hexagon(im, o)).collect::<Vec<_>>())
+        crate::parallel::map(
+            &imgs,
+            |im| hexagon::detect_hexagon(im, &opts),
+            || {
+                Err(basepose_core::Error::Degenerate {
+                    what: "detect_hexagon_batch",
+                    reason: "a worker thread failed".into(),
                 })
-                .collect();
-            handles
-                .into_iter()
-                .flat_map(|h| {
-                    h.join().unwrap_or_else(|_| {
-                        vec![Err(basepose_core::Error::Degenerate {
-                            what: "detect_hexagon_batch",
-                            reason: "a worker thread failed".into(),
-                        })]
-                    })
-                })
-                .collect::<Vec<_>>()
-        })
+            },
+        )
     });
     results
         .into_iter()

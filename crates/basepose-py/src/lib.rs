@@ -9,6 +9,7 @@ mod image;
 mod interop;
 mod kinematics;
 mod lines;
+mod parallel;
 mod refine;
 mod rotation;
 

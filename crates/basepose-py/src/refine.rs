@@ -2,9 +2,9 @@
 //! camera estimate (linear starts + Levenberg-Marquardt), its batch form and the
 //! Cramér-Rao bound.
 
-use basepose_core::camera::{Intrinsics, Sensor};
+use basepose_core::camera::Intrinsics;
 use basepose_core::refine::{self, DistortionMode, EstimateOptions, LmOptions, RobustLoss};
-use nalgebra::{Vector2, Vector3};
+use nalgebra::Vector2;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2};
 use pyo3::prelude::*;
@@ -180,7 +180,18 @@ fn estimate_camera_batch(
         max_iterations,
     )?;
     let s = sensor.inner;
-    let results = py.detach(|| run_parallel(&pts, &all, &s, &opts));
+    let results = py.detach(|| {
+        crate::parallel::map(
+            &all,
+            |px| refine::estimate_camera(&pts, px, &s, &opts),
+            || {
+                Err(basepose_core::Error::Degenerate {
+                    what: "estimate_camera_batch",
+                    reason: "a worker thread failed".into(),
+                })
+            },
+        )
+    });
     results
         .into_iter()
         .map(|r| match r {
@@ -188,42 +199,6 @@ fn estimate_camera_batch(
             Err(e) => Ok(to_py(e).into_value(py).into_any()),
         })
         .collect()
-}
-
-/// Runs the frames on all cores; results keep the frame order.
-fn run_parallel(
-    pts: &[Vector3<f64>],
-    frames: &[Vec<Vector2<f64>>],
-    sensor: &Sensor,
-    opts: &EstimateOptions,
-) -> Vec<basepose_core::Result<basepose_core::lines::CameraEstimate>> {
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(frames.len().max(1));
-    let chunk = frames.len().div_ceil(threads.max(1)).max(1);
-    std::thread::scope(|scope| {
-        let handles: Vec<_> = frames
-            .chunks(chunk)
-            .map(|part| {
-                scope.spawn(move || {
-                    part.iter()
-                        .map(|px| refine::estimate_camera(pts, px, sensor, opts))
-                        .collect::<Vec<_>>()
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .flat_map(|h| {
-                h.join().unwrap_or_else(|_| {
-                    vec![Err(basepose_core::Error::Degenerate {
-                        what: "estimate_camera_batch",
-                        reason: "a worker thread failed".into(),
-                    })]
-                })
-            })
-            .collect()
-    })
 }
 
 /// The Cramér-Rao covariance of a planned view: 8x8 over (f, S, dtheta, T), or 6x6 over
