@@ -45,7 +45,7 @@ T_CMP=$((SECONDS - t0))
 
 step "(e) accuracy runs of the test suite (fixed seeds)"
 cargo test -p basepose-core --lib accuracy_at_the_cramer_rao_bound_full -- --nocapture --test-threads 1 \
-  2>/dev/null | grep -E "^(paper view|rolled bolt|random)" >"$TARGET/accuracy-crlb.txt" || true
+  2>/dev/null | sed -E "s/^test [^ ]+ \.\.\. //" | grep -E "^(paper view|rolled bolt|random)" >"$TARGET/accuracy-crlb.txt" || true
 cargo test -p basepose-core --lib end_to_end_base_error -- --nocapture 2>/dev/null \
   | grep -E "^base position RMS" >"$TARGET/accuracy-e2e.txt" || true
 cargo test -p basepose-core --lib -- --ignored hundred --nocapture 2>/dev/null \
