@@ -2,7 +2,6 @@
 //! the youBot-class arm, detect, label, estimate (f, S free and known), FK, base pose.
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 use basepose::decode_image;
-use basepose::hexagon::DetectOptions;
 use basepose::locate::Locator;
 use basepose::render::{render_target, Antialias, RenderOptions};
 use basepose::scene::ArmScene;
@@ -26,21 +25,8 @@ fn bench(c: &mut Criterion) {
     )
     .expect("render");
     let png = img.to_png().expect("png");
-    let free = Locator {
-        sensor: s.view.sensor,
-        intrinsics: None,
-        target_points: s.view.points.clone(),
-        chain: s.chain.clone(),
-        hand_from_camera: s.hand_from_camera,
-        commanded_ref_from_base: Some(s.ref_from_base),
-        sigma_px: Some(0.01),
-        floor_height: 0.0,
-        detect: DetectOptions::default(),
-    };
-    let known = Locator {
-        intrinsics: Some(s.view.intrinsics),
-        ..free.clone()
-    };
+    let free = Locator::for_arm_scene(&s, false, Some(0.01));
+    let known = Locator::for_arm_scene(&s, true, Some(0.01));
     c.bench_function("locate from PNG bytes (f, S free)", |b| {
         b.iter(|| free.locate(&decode_image(black_box(&png)).unwrap(), &s.joints).unwrap())
     });

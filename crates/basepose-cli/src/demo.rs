@@ -6,7 +6,6 @@
 use std::path::Path;
 
 use basepose_core::crlb::crlb;
-use basepose_core::hexagon::DetectOptions;
 use basepose_core::locate::{camera_to_base_jacobian, Locator};
 use basepose_core::render::{render_target, Antialias, RenderOptions};
 use basepose_core::rotation::rotation_angle;
@@ -50,15 +49,8 @@ pub fn run(out: &Path, format: Format) -> Result<(), Fail> {
     let slip = base::pose_from_planar(SLIP.0, SLIP.1, SLIP.2);
     let commanded = truth.ref_from_base * slip.inverse();
     let locator = Locator {
-        sensor: view.sensor,
-        intrinsics: None,
-        target_points: view.points.clone(),
-        chain: truth.chain.clone(),
-        hand_from_camera: truth.hand_from_camera,
         commanded_ref_from_base: Some(commanded),
-        sigma_px: Some(VERTEX_SIGMA_PX),
-        floor_height: 0.0,
-        detect: DetectOptions::default(),
+        ..Locator::for_arm_scene(&truth, false, Some(VERTEX_SIGMA_PX))
     };
     let located = locator
         .locate(&img, &truth.joints)

@@ -74,6 +74,23 @@ pub struct Location {
 }
 
 impl Locator {
+    /// The locator of a synthetic [`crate::scene::ArmScene`]: its camera, target, arm and
+    /// hand-eye, the true base pose as the commanded one, σ = `sigma_px`, and the true
+    /// intrinsics held fixed when `known_intrinsics` (else f and S are estimated).
+    pub fn for_arm_scene(scene: &crate::scene::ArmScene, known_intrinsics: bool, sigma_px: Option<f64>) -> Self {
+        Locator {
+            sensor: scene.view.sensor,
+            intrinsics: known_intrinsics.then_some(scene.view.intrinsics),
+            target_points: scene.view.points.clone(),
+            chain: scene.chain.clone(),
+            hand_from_camera: scene.hand_from_camera,
+            commanded_ref_from_base: Some(scene.ref_from_base),
+            sigma_px,
+            floor_height: scene.ref_from_base.translation.z,
+            detect: DetectOptions::default(),
+        }
+    }
+
     fn estimate_options(&self) -> EstimateOptions {
         EstimateOptions {
             focal_mm: self.intrinsics.map(|i| i.focal_mm),
@@ -190,17 +207,7 @@ mod tests {
     use crate::scene::{ArmScene, SceneRng};
 
     fn locator(scene: &ArmScene, known: bool) -> Locator {
-        Locator {
-            sensor: scene.view.sensor,
-            intrinsics: known.then_some(scene.view.intrinsics),
-            target_points: scene.view.points.clone(),
-            chain: scene.chain.clone(),
-            hand_from_camera: scene.hand_from_camera,
-            commanded_ref_from_base: Some(scene.ref_from_base),
-            sigma_px: None,
-            floor_height: 0.0,
-            detect: DetectOptions::default(),
-        }
+        Locator::for_arm_scene(scene, known, None)
     }
 
     #[test]

@@ -45,6 +45,28 @@ pub fn paper_pose(angle_deg: f64, centre_cm: [f64; 3]) -> Pose {
     )
 }
 
+/// Camera axes (columns x, y, z) whose optical axis z is `view_dir` (unit), rolled by
+/// `roll` radians about it.
+fn looking_along(view_dir: &Vector3<f64>, roll: f64) -> nalgebra::Matrix3<f64> {
+    let helper = if view_dir.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let x0 = view_dir.cross(&helper).normalize();
+    let y0 = view_dir.cross(&x0);
+    let (s, c) = roll.sin_cos();
+    let xa = x0 * c + y0 * s;
+    let ya = view_dir.cross(&xa);
+    nalgebra::Matrix3::from_columns(&[xa, ya, *view_dir])
+}
+
+/// The base pose on a level floor `z = floor_height` from its planar part.
+fn base_on_floor(x: f64, y: f64, yaw: f64, floor_height: f64) -> Pose {
+    let base = crate::base::pose_from_planar(x, y, yaw);
+    Pose::new(base.rotation, base.translation + Vector3::new(0.0, 0.0, floor_height))
+}
+
 /// A deterministic PRNG (SplitMix64) with uniform and Gaussian draws.
 #[derive(Debug, Clone)]
 pub struct SceneRng {
@@ -194,19 +216,8 @@ impl Scene {
             let tilt = exp_so3(&rng.rotation_vector(70f64.to_radians()));
             let view_dir = -(tilt * normal); // camera z axis points toward the target
             let centre = -view_dir * distance;
-            // Build camera axes: z = view_dir, random roll about it.
-            let helper = if view_dir.x.abs() < 0.9 {
-                Vector3::x()
-            } else {
-                Vector3::y()
-            };
-            let x0 = view_dir.cross(&helper).normalize();
-            let y0 = view_dir.cross(&x0);
-            let roll = rng.range(-std::f64::consts::PI, std::f64::consts::PI);
-            let (s, c) = roll.sin_cos();
-            let xa = x0 * c + y0 * s;
-            let ya = view_dir.cross(&xa);
-            let rot = nalgebra::Matrix3::from_columns(&[xa, ya, view_dir]);
+            // Camera axes: z = view_dir, a random roll about it.
+            let rot = looking_along(&view_dir, rng.range(-std::f64::consts::PI, std::f64::consts::PI));
             let pose = Pose::new(rot, centre);
             if let Ok(scene) = Scene::new(sensor, intr, pose, points) {
                 if scene.pixels.iter().all(|p| sensor.contains(p)) {
@@ -272,18 +283,9 @@ impl Scene {
             let cmin = max_tilt_deg.to_radians().cos();
             let tilt = rng.range(cmin, 1.0).clamp(-1.0, 1.0).acos();
             let view_dir = -(exp_so3(&(axis * tilt)) * normal);
-            let h = if view_dir.x.abs() < 0.9 {
-                Vector3::x()
-            } else {
-                Vector3::y()
-            };
-            let x0 = view_dir.cross(&h).normalize();
-            let y0 = view_dir.cross(&x0);
-            let roll = rng.range(-std::f64::consts::PI, std::f64::consts::PI);
-            let (s, c) = roll.sin_cos();
-            let xa = x0 * c + y0 * s;
-            let ya = view_dir.cross(&xa);
-            let rot = nalgebra::Matrix3::from_columns(&[xa, ya, view_dir]);
+            // Camera axes: z = view_dir, a random roll about it.
+            let rot = looking_along(&view_dir, rng.range(-std::f64::consts::PI, std::f64::consts::PI));
+            let (xa, ya) = (rot.column(0).into_owned(), rot.column(1).into_owned());
             let mut distance = size * intr.fy(&sensor) / want;
             let mut pose = Pose::new(rot, centroid - view_dir * distance);
             // The diameter scales nearly as 1/distance: two corrections reach the span.
@@ -457,9 +459,7 @@ impl ArmScene {
             }
         };
         let camera_of = |u: &[f64]| -> Result<Pose> {
-            let base = crate::base::pose_from_planar(u[0], u[1], u[2]);
-            let base = Pose::new(base.rotation, base.translation + Vector3::new(0.0, 0.0, floor_height));
-            Ok(base * chain.base_from_tip(&u[3..])? * hand_from_camera)
+            Ok(base_on_floor(u[0], u[1], u[2], floor_height) * chain.base_from_tip(&u[3..])? * hand_from_camera)
         };
         let residual = |u: &[f64]| -> Result<nalgebra::DVector<f64>> {
             let c = camera_of(u)?;
@@ -529,8 +529,7 @@ impl ArmScene {
         };
         let ref_from_camera = camera_of(&u)?;
         let r = residual(&u)?;
-        let base = crate::base::pose_from_planar(u[0], u[1], u[2]);
-        let ref_from_base = Pose::new(base.rotation, base.translation + Vector3::new(0.0, 0.0, floor_height));
+        let ref_from_base = base_on_floor(u[0], u[1], u[2], floor_height);
         let view = Scene::new(sensor, intrinsics, ref_from_camera, points)?;
         Ok(Self {
             view,
