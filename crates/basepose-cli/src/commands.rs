@@ -2,11 +2,10 @@
 
 use std::path::Path;
 
-use basepose_core::hexagon::DetectOptions;
 use basepose_core::locate::Locator;
 use basepose_core::render::{render_target, Antialias, RenderOptions};
 use basepose_core::rotation::{quat_xyzw, rpy};
-use basepose_core::{base, camera, kinematics::SerialChain, read_image, Pose};
+use basepose_core::{camera, kinematics::SerialChain, read_image, Pose};
 use serde_json::json;
 
 use crate::config::Config;
@@ -86,27 +85,7 @@ pub fn solve(config: &Path, pixels: &Path, format: Format, units: Option<LengthU
 
 /// The locator a config describes (target in metres).
 pub(crate) fn locator(cfg: &Config, file: &Path) -> Result<Locator, Fail> {
-    let (chain, hand_from_camera) = cfg.arm(file)?;
-    let sensor = cfg.sensor().usage(format!("config {}: [camera]", file.display()))?;
-    let intrinsics = cfg
-        .known_intrinsics()
-        .usage(format!("config {}: [camera]", file.display()))?;
-    let floor = cfg.base.map_or(0.0, |b| b.floor_height);
-    let commanded = cfg.base.and_then(|b| b.commanded).map(|[x, y, yaw]| {
-        let p = base::pose_from_planar(x, y, yaw);
-        Pose::new(p.rotation, p.translation + nalgebra::Vector3::new(0.0, 0.0, floor))
-    });
-    Ok(Locator {
-        sensor,
-        intrinsics,
-        target_points: cfg.points_m(),
-        chain,
-        hand_from_camera,
-        commanded_ref_from_base: commanded,
-        sigma_px: cfg.noise.map(|n| n.sigma_px),
-        floor_height: floor,
-        detect: DetectOptions::default(),
-    })
+    Ok(cfg.locator(file)?)
 }
 
 /// `basepose locate`.

@@ -206,6 +206,12 @@ pub enum Error {
         /// What the parser said (with line where known).
         message: String,
     },
+    /// A config file or dict could not be used: the message names the file and the field.
+    #[error("{message}")]
+    Config {
+        /// One line: the file, the field, what is wrong.
+        message: String,
+    },
     /// An iterative method did not converge.
     #[error("{what} did not converge: {reason}")]
     NotConverged {
@@ -274,7 +280,7 @@ impl Error {
             | Error::BehindCamera { .. }
             | Error::Degenerate { .. } => ErrorKind::Degenerate,
             Error::UnknownLink { .. } | Error::NotFound { .. } | Error::Clipped { .. } => ErrorKind::NotFound,
-            Error::NotBelow { .. } | Error::Parse { .. } => ErrorKind::Config,
+            Error::NotBelow { .. } | Error::Parse { .. } | Error::Config { .. } => ErrorKind::Config,
             Error::NotConverged { .. } => ErrorKind::Convergence,
             Error::InRow { error, .. } => error.kind(),
         }

@@ -19,6 +19,7 @@
 
 pub mod base;
 pub mod camera;
+pub mod config;
 pub mod crlb;
 pub mod error;
 pub mod gray;

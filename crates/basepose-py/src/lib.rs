@@ -9,6 +9,7 @@ mod image;
 mod interop;
 mod kinematics;
 mod lines;
+mod locate;
 mod parallel;
 mod refine;
 mod rotation;
@@ -22,6 +23,7 @@ fn _basepose(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     camera::register(m)?;
     lines::register(m)?;
+    locate::register(m)?;
     refine::register(m)?;
     image::register(m)?;
     interop::register(m)?;
