@@ -3,27 +3,13 @@
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 use basepose::decode_image;
 use basepose::locate::Locator;
-use basepose::render::{render_target, Antialias, RenderOptions};
 use basepose::scene::ArmScene;
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
     let s = ArmScene::paper_150_youbot().expect("demo scene");
-    let opts = RenderOptions {
-        antialias: Antialias::Exact,
-        noise_sigma: 2.0,
-        seed: 1,
-        ..RenderOptions::default()
-    };
-    let img = render_target(
-        &s.view.points,
-        &s.view.sensor,
-        &s.view.intrinsics,
-        &s.view.ref_from_camera,
-        &opts,
-    )
-    .expect("render");
+    let img = s.view.render(2.0, 1).expect("render");
     let png = img.to_png().expect("png");
     let free = Locator::for_arm_scene(&s, false, Some(0.01));
     let known = Locator::for_arm_scene(&s, true, Some(0.01));

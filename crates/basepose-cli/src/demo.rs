@@ -7,7 +7,6 @@ use std::path::Path;
 
 use basepose_core::crlb::crlb;
 use basepose_core::locate::{camera_to_base_jacobian, Locator};
-use basepose_core::render::{render_target, Antialias, RenderOptions};
 use basepose_core::rotation::rotation_angle;
 use basepose_core::scene::ArmScene;
 use basepose_core::{base, camera, lines, Pose};
@@ -31,20 +30,7 @@ pub fn run(out: &Path, format: Format) -> Result<(), Fail> {
     std::fs::create_dir_all(out).usage(format!("--out {}: cannot create the directory", out.display()))?;
     let truth = ArmScene::paper_150_youbot().processing("building the demo scene")?;
     let view = &truth.view;
-    let opts = RenderOptions {
-        antialias: Antialias::Exact,
-        noise_sigma: IMAGE_NOISE,
-        seed: 150,
-        ..RenderOptions::default()
-    };
-    let img = render_target(
-        &view.points,
-        &view.sensor,
-        &view.intrinsics,
-        &view.ref_from_camera,
-        &opts,
-    )
-    .processing("rendering the bolt")?;
+    let img = view.render(IMAGE_NOISE, 150).processing("rendering the bolt")?;
     // The base was commanded to a pose the wheels missed by SLIP.
     let slip = base::pose_from_planar(SLIP.0, SLIP.1, SLIP.2);
     let commanded = truth.ref_from_base * slip.inverse();

@@ -203,7 +203,6 @@ pub fn camera_to_base_jacobian(ref_from_camera: &Pose, ref_from_base: &Pose) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::render::{render_target, Antialias, RenderOptions};
     use crate::scene::{ArmScene, SceneRng};
 
     fn locator(scene: &ArmScene, known: bool) -> Locator {
@@ -241,20 +240,7 @@ mod tests {
     #[test]
     fn locate_from_an_image_is_within_its_covariance() {
         let s = ArmScene::paper_150_youbot().unwrap();
-        let opts = RenderOptions {
-            antialias: Antialias::Exact,
-            noise_sigma: 2.0,
-            seed: 5,
-            ..RenderOptions::default()
-        };
-        let img = render_target(
-            &s.view.points,
-            &s.view.sensor,
-            &s.view.intrinsics,
-            &s.view.ref_from_camera,
-            &opts,
-        )
-        .unwrap();
+        let img = s.view.render(2.0, 5).unwrap();
         let mut loc = locator(&s, true);
         loc.sigma_px = Some(0.02);
         let l = loc.locate(&img, &s.joints).unwrap();
@@ -283,20 +269,7 @@ mod tests {
         let mut rng = SceneRng::new(99);
         let (mut from_images, mut from_truth) = (0.0, 0.0);
         for t in 0..trials {
-            let opts = RenderOptions {
-                antialias: Antialias::Exact,
-                noise_sigma: 2.0,
-                seed: 1000 + t,
-                ..RenderOptions::default()
-            };
-            let img = render_target(
-                &s.view.points,
-                &s.view.sensor,
-                &s.view.intrinsics,
-                &s.view.ref_from_camera,
-                &opts,
-            )
-            .unwrap();
+            let img = s.view.render(2.0, 1000 + t).unwrap();
             let l = loc.locate(&img, &s.joints).unwrap();
             from_images += (l.ref_from_base.translation - s.ref_from_base.translation).norm_squared();
             let noisy = s.view.noisy_pixels_uniform(&mut rng, 0.05);

@@ -345,6 +345,24 @@ impl Scene {
         Self::random_view(rng, &paper_bolt(), &Vector3::z(), (150.0, 500.0), 60.0)
     }
 
+    /// The image of this view: the target polygon with exact-area anti-aliasing and
+    /// Gaussian noise of `noise_sigma` grey levels from `seed` (other options default).
+    pub fn render(&self, noise_sigma: f64, seed: u64) -> Result<crate::gray::GrayImage> {
+        let opts = crate::render::RenderOptions {
+            antialias: crate::render::Antialias::Exact,
+            noise_sigma,
+            seed,
+            ..crate::render::RenderOptions::default()
+        };
+        crate::render::render_target(
+            &self.points,
+            &self.sensor,
+            &self.intrinsics,
+            &self.ref_from_camera,
+            &opts,
+        )
+    }
+
     /// The pixels with i.i.d. zero-mean uniform noise of standard deviation `sigma_px`
     /// (half-width σ√3) on each coordinate.
     pub fn noisy_pixels_uniform(&self, rng: &mut SceneRng, sigma_px: f64) -> Vec<Vector2<f64>> {
