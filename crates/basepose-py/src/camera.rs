@@ -229,10 +229,11 @@ impl PyCameraEstimate {
     fn singular_values<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
         to_array1(py, &self.inner.singular_values)
     }
-    /// The linear form used: "homogeneous", "paper" or "planar".
+    /// The linear form used, a `LineMethod` (equal to its name "homogeneous", "paper" or
+    /// "planar").
     #[getter]
-    fn method(&self) -> &'static str {
-        self.inner.method.name()
+    fn method(&self) -> crate::lines::PyLineMethod {
+        crate::lines::PyLineMethod::of(self.inner.method)
     }
     /// Predicted relative std of f per pixel of noise (multiply by sigma_px).
     #[getter]

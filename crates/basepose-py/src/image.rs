@@ -13,6 +13,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::camera::{distortion_arg, PySensor};
+use crate::choice::py_choice;
 use crate::convert::{finite, points2_to_array, points3, pose as pose_arg};
 use crate::errors::{invalid, to_py, IntoPy};
 
@@ -60,13 +61,56 @@ fn image_to_array<'py>(py: Python<'py>, img: &GrayImage) -> PyResult<Bound<'py, 
     Ok(a.into_pyarray(py))
 }
 
+py_choice! {
+    /// Which way the target's contrast goes; `str(member)` is its name.
+    PyPolarity, "Polarity" {
+        /// Detection decides from the image (not for rendering).
+        Auto = "AUTO" / "auto",
+        /// A bright target on a dark background.
+        Bright = "BRIGHT" / "bright",
+        /// A dark target on a bright background.
+        Dark = "DARK" / "dark",
+    }
+}
+
+impl PyPolarity {
+    fn core(self) -> Polarity {
+        match self {
+            Self::Auto => Polarity::Auto,
+            Self::Bright => Polarity::Bright,
+            Self::Dark => Polarity::Dark,
+        }
+    }
+
+    fn of(polarity: Polarity) -> Self {
+        match polarity {
+            Polarity::Auto => Self::Auto,
+            Polarity::Bright => Self::Bright,
+            Polarity::Dark => Self::Dark,
+        }
+    }
+}
+
+py_choice! {
+    /// How the detector refines the six corners to sub-pixel accuracy; `str(member)` is its name.
+    PySubpixel, "Subpixel" {
+        /// A blurred-step edge model fitted to each side (the most accurate).
+        EdgeModel = "EDGE_MODEL" / "edge-model",
+        /// Lines fitted to gradient-weighted edge points.
+        GradientLines = "GRADIENT_LINES" / "gradient-lines",
+        /// The polygon-approximation corners, unrefined.
+        None = "NONE" / "none",
+    }
+}
+
 /// A synthetic 8-bit image (H, W) of the target polygon (the projected outline of
 /// `object_points`, in cyclic order, filled) seen from `pose` (ref_from_camera), with
 /// exact-area anti-aliasing (`supersample=0`) or k x k supersampling, optional blur,
-/// Gaussian noise (grey levels), polarity ("bright" target or "dark" target) and clutter.
+/// Gaussian noise (grey levels), `polarity` (a `Polarity` or its name: "bright" target on a
+/// dark background, the default, or "dark") and clutter.
 #[pyfunction]
 #[pyo3(signature = (object_points, sensor, focal_mm, scale, pose, *, supersample=8, noise_sigma=0.0,
-    background=30.0, foreground=220.0, seed=0, blur_sigma=0.0, polarity="bright", clutter=0, distortion=None))]
+    background=30.0, foreground=220.0, seed=0, blur_sigma=0.0, polarity=None, clutter=0, distortion=None))]
 #[allow(clippy::too_many_arguments)]
 fn render_target<'py>(
     py: Python<'py>,
@@ -81,7 +125,7 @@ fn render_target<'py>(
     foreground: f64,
     seed: u64,
     blur_sigma: f64,
-    polarity: &str,
+    polarity: Option<&Bound<'py, PyAny>>,
     clutter: usize,
     distortion: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArray2<u8>>> {
@@ -96,7 +140,7 @@ fn render_target<'py>(
     let intr = Intrinsics::new(focal_mm, scale)
         .py_err()?
         .with_distortion(distortion_arg(distortion)?);
-    let polarity: Polarity = polarity.parse().py_err()?;
+    let polarity = PyPolarity::from_opt(polarity, "polarity", PyPolarity::Bright)?.core();
     if polarity == Polarity::Auto {
         return Err(invalid("polarity", "rendering needs \"bright\" or \"dark\""));
     }
@@ -123,18 +167,16 @@ fn render_target<'py>(
     image_to_array(py, &img)
 }
 
-fn detect_options(polarity: &str, roi: Option<(u32, u32, u32, u32)>, subpixel: &str) -> PyResult<DetectOptions> {
-    let polarity: Polarity = polarity.parse().py_err()?;
-    let subpixel = match subpixel {
-        "edge-model" => Subpixel::EdgeModel,
-        "gradient-lines" => Subpixel::GradientLines,
-        "none" => Subpixel::None,
-        other => {
-            return Err(invalid(
-                "subpixel",
-                format!("{other:?} is not one of \"edge-model\", \"gradient-lines\", \"none\""),
-            ))
-        }
+fn detect_options(
+    polarity: Option<&Bound<'_, PyAny>>,
+    roi: Option<(u32, u32, u32, u32)>,
+    subpixel: Option<&Bound<'_, PyAny>>,
+) -> PyResult<DetectOptions> {
+    let polarity = PyPolarity::from_opt(polarity, "polarity", PyPolarity::Auto)?.core();
+    let subpixel = match PySubpixel::from_opt(subpixel, "subpixel", PySubpixel::EdgeModel)? {
+        PySubpixel::EdgeModel => Subpixel::EdgeModel,
+        PySubpixel::GradientLines => Subpixel::GradientLines,
+        PySubpixel::None => Subpixel::None,
     };
     let roi = roi.map(|(x, y, width, height)| Roi { x, y, width, height });
     Ok(DetectOptions {
@@ -151,7 +193,7 @@ fn report_dict<'py>(py: Python<'py>, d: &Detection) -> PyResult<Bound<'py, PyDic
     out.set_item("score", r.score)?;
     out.set_item("contrast", r.contrast)?;
     out.set_item("threshold", r.threshold)?;
-    out.set_item("polarity", r.polarity.name())?;
+    out.set_item("polarity", PyPolarity::of(r.polarity))?;
     out.set_item("candidates", r.candidates)?;
     out.set_item("hexagons", r.hexagons)?;
     out.set_item("area_px", r.area_px)?;
@@ -168,19 +210,20 @@ fn report_dict<'py>(py: Python<'py>, d: &Detection) -> PyResult<Bound<'py, PyDic
 }
 
 /// Sub-pixel vertices (6, 2) of the hexagon in an (H, W) uint8 image, in cyclic order
-/// (counter-clockwise on screen, starting at the topmost corner). `polarity`: "auto",
-/// "bright" or "dark" target; `roi`: (x, y, width, height); `subpixel`: "edge-model"
+/// (counter-clockwise on screen, starting at the topmost corner). `polarity`: a `Polarity`
+/// or its name, "auto" (default), "bright" or "dark" target; `roi`: (x, y, width, height);
+/// `subpixel`: a `Subpixel` or its name, "edge-model"
 /// (default), "gradient-lines" or "none". With `return_report=True` returns
 /// (vertices, report dict). Raises NotFoundError when there is no hexagon or it is clipped
 /// by the image border.
 #[pyfunction]
-#[pyo3(signature = (image, *, polarity="auto", roi=None, subpixel="edge-model", return_report=false))]
+#[pyo3(signature = (image, *, polarity=None, roi=None, subpixel=None, return_report=false))]
 fn detect_hexagon<'py>(
     py: Python<'py>,
     image: &Bound<'py, PyAny>,
-    polarity: &str,
+    polarity: Option<&Bound<'py, PyAny>>,
     roi: Option<(u32, u32, u32, u32)>,
-    subpixel: &str,
+    subpixel: Option<&Bound<'py, PyAny>>,
     return_report: bool,
 ) -> PyResult<Py<PyAny>> {
     let img = image_arg(image, "image")?;
@@ -197,13 +240,13 @@ fn detect_hexagon<'py>(
 /// `detect_hexagon` on a list of images in parallel without the GIL. Returns a list with,
 /// per image, the (6, 2) vertices or the BaseposeError instance that image raised.
 #[pyfunction]
-#[pyo3(signature = (images, *, polarity="auto", roi=None, subpixel="edge-model"))]
+#[pyo3(signature = (images, *, polarity=None, roi=None, subpixel=None))]
 fn detect_hexagon_batch<'py>(
     py: Python<'py>,
     images: Vec<Bound<'py, PyAny>>,
-    polarity: &str,
+    polarity: Option<&Bound<'py, PyAny>>,
     roi: Option<(u32, u32, u32, u32)>,
-    subpixel: &str,
+    subpixel: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Vec<Py<PyAny>>> {
     let opts = detect_options(polarity, roi, subpixel)?;
     let imgs: Vec<GrayImage> = images
@@ -242,6 +285,8 @@ fn decode_image_bytes<'py>(py: Python<'py>, data: &[u8]) -> PyResult<Bound<'py, 
 
 /// Registers the functions on the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyPolarity>()?;
+    m.add_class::<PySubpixel>()?;
     m.add_function(wrap_pyfunction!(render_target, m)?)?;
     m.add_function(wrap_pyfunction!(detect_hexagon, m)?)?;
     m.add_function(wrap_pyfunction!(detect_hexagon_batch, m)?)?;

@@ -8,8 +8,29 @@ use numpy::{IntoPyArray, PyArray2, PyArray3};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
+use crate::choice::py_choice;
 use crate::convert::{matrix, pose as pose_arg, to_array, vector};
 use crate::errors::{invalid, IntoPy};
+
+py_choice! {
+    /// The Denavit-Hartenberg form of a table; `str(member)` is its name.
+    PyDhConvention, "DhConvention" {
+        /// Classic (standard): Rz(theta) Tz(d) Tx(a) Rx(alpha).
+        Classic = "CLASSIC" / "classic",
+        /// Modified (Craig): Rx(alpha) Tx(a) Rz(theta) Tz(d).
+        Modified = "MODIFIED" / "modified",
+    }
+}
+
+py_choice! {
+    /// A moving joint of a Denavit-Hartenberg row; `str(member)` is its name.
+    PyJointKind, "JointKind" {
+        /// Rotates about z (theta is the joint variable).
+        Revolute = "REVOLUTE" / "revolute",
+        /// Slides along z (d is the joint variable).
+        Prismatic = "PRISMATIC" / "prismatic",
+    }
+}
 
 /// A serial kinematic chain from a base link to a tip link (URDF or Denavit-Hartenberg).
 /// Lengths in metres, angles in radians. `fk(q)` returns base_from_tip (4x4).
@@ -41,13 +62,17 @@ impl PySerialChain {
     }
 
     /// A chain from a Denavit-Hartenberg table: `rows` is a list of dicts with keys `a`,
-    /// `alpha`, `d`, `theta` (metres, radians) and optional `kind` ("revolute" or
-    /// "prismatic"), `lower`, `upper`, `name`. `convention`: "classic"
-    /// (Rz(theta) Tz(d) Tx(a) Rx(alpha)) or "modified" (Craig: Rx(alpha) Tx(a) Rz(theta) Tz(d)).
+    /// `alpha`, `d`, `theta` (metres, radians) and optional `kind` (a `JointKind` or its
+    /// name, "revolute" or "prismatic"), `lower`, `upper`, `name`. `convention`: a
+    /// `DhConvention` or its name, "classic" (default; Rz(theta) Tz(d) Tx(a) Rx(alpha)) or
+    /// "modified" (Craig: Rx(alpha) Tx(a) Rz(theta) Tz(d)).
     #[staticmethod]
-    #[pyo3(signature = (rows, convention="classic"))]
-    fn from_dh(rows: &Bound<'_, PyList>, convention: &str) -> PyResult<Self> {
-        let conv = DhConvention::parse(convention).py_err()?;
+    #[pyo3(signature = (rows, convention=None))]
+    fn from_dh(rows: &Bound<'_, PyList>, convention: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let conv = match PyDhConvention::from_opt(convention, "convention", PyDhConvention::Classic)? {
+            PyDhConvention::Classic => DhConvention::Classic,
+            PyDhConvention::Modified => DhConvention::Modified,
+        };
         let mut table = Vec::with_capacity(rows.len());
         for (i, item) in rows.iter().enumerate() {
             let d = item
@@ -75,9 +100,13 @@ impl PySerialChain {
                     _ => Ok(default),
                 }
             };
-            let kind = match d.get_item("kind")? {
-                Some(v) => DhJoint::parse(&v.extract::<String>()?).py_err()?,
-                None => DhJoint::Revolute,
+            let kind = match PyJointKind::from_opt(
+                d.get_item("kind")?.as_ref(),
+                &format!("rows[{i}].kind"),
+                PyJointKind::Revolute,
+            )? {
+                PyJointKind::Revolute => DhJoint::Revolute,
+                PyJointKind::Prismatic => DhJoint::Prismatic,
             };
             let (a, alpha, dd, theta) = (get("a")?, get("alpha")?, get("d")?, get("theta")?);
             let mut row = match kind {
@@ -271,6 +300,8 @@ fn example_robot<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDict
 /// Registers the classes and functions on the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PySerialChain>()?;
+    m.add_class::<PyDhConvention>()?;
+    m.add_class::<PyJointKind>()?;
     m.add_function(wrap_pyfunction!(locate_base, m)?)?;
     m.add_function(wrap_pyfunction!(planar_pose, m)?)?;
     m.add_function(wrap_pyfunction!(planar_correction, m)?)?;

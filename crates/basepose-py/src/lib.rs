@@ -3,6 +3,7 @@
 //! only registers them.
 
 mod camera;
+mod choice;
 mod convert;
 mod errors;
 mod image;

@@ -4,25 +4,59 @@ use basepose_core::lines::{self, LineMethod, LineOptions};
 use pyo3::prelude::*;
 
 use crate::camera::{PyCameraEstimate, PySensor};
+use crate::choice::py_choice;
 use crate::convert::{points2, points3};
 use crate::errors::IntoPy;
 
+py_choice! {
+    /// The form of the linear line-plane solver (SPEC 3.1); `str(member)` is its name.
+    PyLineMethod, "LineMethod" {
+        /// The homogeneous 9-unknown form (an exactly planar target uses the planar variant).
+        Homogeneous = "HOMOGENEOUS" / "homogeneous",
+        /// The paper's r5-normalised form (eq. 23).
+        Paper = "PAPER" / "paper",
+        /// The planar-target variant.
+        Planar = "PLANAR" / "planar",
+    }
+}
+
+impl PyLineMethod {
+    /// The core method.
+    pub fn core(self) -> LineMethod {
+        match self {
+            Self::Homogeneous => LineMethod::Homogeneous,
+            Self::Paper => LineMethod::Paper,
+            Self::Planar => LineMethod::Planar,
+        }
+    }
+
+    /// The member of a core method.
+    pub fn of(method: LineMethod) -> Self {
+        match method {
+            LineMethod::Homogeneous => Self::Homogeneous,
+            LineMethod::Paper => Self::Paper,
+            LineMethod::Planar => Self::Planar,
+        }
+    }
+}
+
 /// The linear line-plane solver (SPEC 3.1) for f, S and the pose ref_from_camera from
 /// N >= 6 correspondences. `object_points` (N, 3) in {R} (any length unit; the translation
-/// comes out in it), `pixels` (N, 2). `method`: "homogeneous" (default; an exactly planar
-/// target uses the planar variant), "paper" (the r5-normalised form, eq. 23) or "planar".
+/// comes out in it), `pixels` (N, 2). `method`: a `LineMethod` or its name: "homogeneous"
+/// (default; an exactly planar target uses the planar variant), "paper" (the r5-normalised
+/// form, eq. 23) or "planar".
 #[pyfunction]
-#[pyo3(signature = (object_points, pixels, sensor, method="homogeneous"))]
+#[pyo3(signature = (object_points, pixels, sensor, method=None))]
 fn solve_lines(
     py: Python<'_>,
     object_points: &Bound<'_, PyAny>,
     pixels: &Bound<'_, PyAny>,
     sensor: &PySensor,
-    method: &str,
+    method: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<PyCameraEstimate> {
     let pts = points3(object_points, "object_points")?;
     let px = points2(pixels, "pixels")?;
-    let method: LineMethod = method.parse().py_err()?;
+    let method = PyLineMethod::from_opt(method, "method", PyLineMethod::Homogeneous)?.core();
     let opts = LineOptions {
         method,
         ..Default::default()
@@ -34,6 +68,7 @@ fn solve_lines(
 
 /// Registers the functions on the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyLineMethod>()?;
     m.add_function(wrap_pyfunction!(solve_lines, m)?)?;
     Ok(())
 }

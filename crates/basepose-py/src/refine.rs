@@ -10,8 +10,33 @@ use numpy::{IntoPyArray, PyArray2};
 use pyo3::prelude::*;
 
 use crate::camera::{distortion_arg, PyCameraEstimate, PySensor};
+use crate::choice::py_choice;
 use crate::convert::{finite, points3, pose as pose_arg};
 use crate::errors::{invalid, to_py, IntoPy};
+
+py_choice! {
+    /// The robust loss on the pixel residuals; `str(member)` is its name.
+    PyLoss, "Loss" {
+        /// Plain least squares.
+        None = "NONE" / "none",
+        /// Huber: quadratic within `loss_scale_px`, linear beyond.
+        Huber = "HUBER" / "huber",
+        /// Cauchy: log(1 + (r / loss_scale_px)^2).
+        Cauchy = "CAUCHY" / "cauchy",
+    }
+}
+
+py_choice! {
+    /// Which lens distortion coefficients `estimate_camera` estimates; `str(member)` is its name.
+    PyDistortionModel, "DistortionModel" {
+        /// k1, k2.
+        Radial = "RADIAL" / "radial",
+        /// k1, k2, p1, p2.
+        RadialTangential = "RADIAL_TANGENTIAL" / "radial+tangential",
+        /// k1, k2, p1, p2, k3.
+        Full = "FULL" / "full",
+    }
+}
 
 /// Builds the options shared by `estimate_camera` and `estimate_camera_batch`.
 #[allow(clippy::too_many_arguments)]
@@ -19,9 +44,9 @@ fn options(
     focal_mm: Option<f64>,
     scale: Option<f64>,
     distortion: Option<&Bound<'_, PyAny>>,
-    estimate_distortion: Option<&str>,
+    estimate_distortion: Option<&Bound<'_, PyAny>>,
     sigma_px: Option<f64>,
-    loss: &str,
+    loss: Option<&Bound<'_, PyAny>>,
     loss_scale_px: f64,
     max_iterations: Option<usize>,
 ) -> PyResult<EstimateOptions> {
@@ -31,37 +56,43 @@ fn options(
         }
     }
     let given = distortion.filter(|d| !d.is_none());
-    let mode = match (given, estimate_distortion) {
+    let estimate = estimate_distortion.filter(|d| !d.is_none());
+    let mode = match (given, estimate) {
         (Some(_), Some(_)) => {
-            return Err(invalid("distortion", "give either distortion coefficients or estimate_distortion, not both"))
+            return Err(invalid(
+                "distortion",
+                "give either distortion coefficients or estimate_distortion, not both",
+            ))
         }
         (Some(d), None) => DistortionMode::Given(distortion_arg(Some(d))?),
         (None, None) => DistortionMode::None,
-        (None, Some("radial")) => DistortionMode::Estimate { k1k2: true, tangential: false, k3: false },
-        (None, Some("radial+tangential")) => DistortionMode::Estimate { k1k2: true, tangential: true, k3: false },
-        (None, Some("full")) => DistortionMode::Estimate { k1k2: true, tangential: true, k3: true },
-        (None, Some(other)) => {
-            return Err(invalid(
-                "estimate_distortion",
-                format!("{other:?} is not one of \"radial\" (k1, k2), \"radial+tangential\" (k1, k2, p1, p2), \"full\" (k1, k2, p1, p2, k3)"),
-            ))
-        }
+        (None, Some(e)) => match PyDistortionModel::from_arg(e, "estimate_distortion")? {
+            PyDistortionModel::Radial => DistortionMode::Estimate {
+                k1k2: true,
+                tangential: false,
+                k3: false,
+            },
+            PyDistortionModel::RadialTangential => DistortionMode::Estimate {
+                k1k2: true,
+                tangential: true,
+                k3: false,
+            },
+            PyDistortionModel::Full => DistortionMode::Estimate {
+                k1k2: true,
+                tangential: true,
+                k3: true,
+            },
+        },
     };
     finite(&[("loss_scale_px", loss_scale_px)])?;
-    let loss = match loss {
-        "none" => RobustLoss::None,
-        "huber" => RobustLoss::Huber {
+    let loss = match PyLoss::from_opt(loss, "loss", PyLoss::None)? {
+        PyLoss::None => RobustLoss::None,
+        PyLoss::Huber => RobustLoss::Huber {
             scale_px: loss_scale_px,
         },
-        "cauchy" => RobustLoss::Cauchy {
+        PyLoss::Cauchy => RobustLoss::Cauchy {
             scale_px: loss_scale_px,
         },
-        other => {
-            return Err(invalid(
-                "loss",
-                format!("{other:?} is not one of \"none\", \"huber\", \"cauchy\""),
-            ))
-        }
     };
     let mut lm = LmOptions {
         loss,
@@ -86,13 +117,13 @@ fn options(
 /// The maximum-likelihood camera estimate: linear starts (line-plane, planar variant,
 /// planar flip) refined by Levenberg-Marquardt on the pixel reprojection error; the
 /// lowest cost wins. `focal_mm` / `scale` given are held fixed (both: pose only).
-/// `distortion`: known (k1, k2, p1, p2, k3) coefficients; `estimate_distortion`: "radial",
-/// "radial+tangential" or "full" to estimate them. `sigma_px`: the pixel noise for the
-/// covariance (default: estimated from the residual). `loss`: "none", "huber", "cauchy"
-/// with `loss_scale_px`. Raises ConvergenceError when LM does not converge.
+/// `distortion`: known (k1, k2, p1, p2, k3) coefficients; `estimate_distortion`: a
+/// `DistortionModel` or its name, "radial", "radial+tangential" or "full", to estimate them.
+/// `sigma_px`: the pixel noise for the covariance (default: estimated from the residual).
+/// `loss`: a `Loss` or its name, "none" (default), "huber" or "cauchy", with `loss_scale_px`. Raises ConvergenceError when LM does not converge.
 #[pyfunction]
 #[pyo3(signature = (object_points, pixels, sensor, *, focal_mm=None, scale=None, distortion=None,
-    estimate_distortion=None, sigma_px=None, loss="none", loss_scale_px=1.0, max_iterations=None))]
+    estimate_distortion=None, sigma_px=None, loss=None, loss_scale_px=1.0, max_iterations=None))]
 #[allow(clippy::too_many_arguments)]
 fn estimate_camera(
     py: Python<'_>,
@@ -102,9 +133,9 @@ fn estimate_camera(
     focal_mm: Option<f64>,
     scale: Option<f64>,
     distortion: Option<&Bound<'_, PyAny>>,
-    estimate_distortion: Option<&str>,
+    estimate_distortion: Option<&Bound<'_, PyAny>>,
     sigma_px: Option<f64>,
-    loss: &str,
+    loss: Option<&Bound<'_, PyAny>>,
     loss_scale_px: f64,
     max_iterations: Option<usize>,
 ) -> PyResult<PyCameraEstimate> {
@@ -151,7 +182,7 @@ fn frames(obj: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<Vec<Vector2<f64>>>> 
 /// BaseposeError instance that frame raised (a bad frame does not stop the others).
 #[pyfunction]
 #[pyo3(signature = (object_points, pixels, sensor, *, focal_mm=None, scale=None, distortion=None,
-    estimate_distortion=None, sigma_px=None, loss="none", loss_scale_px=1.0, max_iterations=None))]
+    estimate_distortion=None, sigma_px=None, loss=None, loss_scale_px=1.0, max_iterations=None))]
 #[allow(clippy::too_many_arguments)]
 fn estimate_camera_batch(
     py: Python<'_>,
@@ -161,9 +192,9 @@ fn estimate_camera_batch(
     focal_mm: Option<f64>,
     scale: Option<f64>,
     distortion: Option<&Bound<'_, PyAny>>,
-    estimate_distortion: Option<&str>,
+    estimate_distortion: Option<&Bound<'_, PyAny>>,
     sigma_px: Option<f64>,
-    loss: &str,
+    loss: Option<&Bound<'_, PyAny>>,
     loss_scale_px: f64,
     max_iterations: Option<usize>,
 ) -> PyResult<Vec<Py<PyAny>>> {
@@ -229,6 +260,8 @@ fn crlb<'py>(
 
 /// Registers the functions on the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyLoss>()?;
+    m.add_class::<PyDistortionModel>()?;
     m.add_function(wrap_pyfunction!(estimate_camera, m)?)?;
     m.add_function(wrap_pyfunction!(estimate_camera_batch, m)?)?;
     m.add_function(wrap_pyfunction!(crlb, m)?)?;

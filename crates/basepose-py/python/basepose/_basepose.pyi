@@ -1,7 +1,7 @@
 """Type stubs of the compiled core of basepose (checked against the built module by
 ``mypy.stubtest`` in the test command)."""
 
-from typing import Any, Dict, List, Optional, Sequence, Tuple, Union, final
+from typing import Any, ClassVar, Dict, List, Literal, Optional, Sequence, Tuple, Union, final
 
 
 import numpy as np
@@ -19,6 +19,137 @@ class DegenerateError(BaseposeError): ...
 class NotFoundError(BaseposeError): ...
 class ConvergenceError(BaseposeError): ...
 class ConfigError(BaseposeError): ...
+
+@final
+class LineMethod:
+    """The form of the linear line-plane solver (SPEC 3.1); ``str(member)`` is its name. Members equal (and hash like) their string names."""
+
+    HOMOGENEOUS: ClassVar["LineMethod"]
+    PAPER: ClassVar["LineMethod"]
+    PLANAR: ClassVar["LineMethod"]
+    @property
+    def value(self) -> str: ...
+    @staticmethod
+    def from_name(name: Union["LineMethod", str]) -> "LineMethod": ...
+    @staticmethod
+    def members() -> List["LineMethod"]: ...
+    def __eq__(self, other: object, /) -> bool: ...
+    def __ne__(self, other: object, /) -> bool: ...
+    def __hash__(self) -> int: ...
+
+_LineMethodArg = Union[LineMethod, Literal["homogeneous", "paper", "planar"]]
+
+@final
+class Loss:
+    """The robust loss on the pixel residuals; ``str(member)`` is its name. Members equal (and hash like) their string names."""
+
+    NONE: ClassVar["Loss"]
+    HUBER: ClassVar["Loss"]
+    CAUCHY: ClassVar["Loss"]
+    @property
+    def value(self) -> str: ...
+    @staticmethod
+    def from_name(name: Union["Loss", str]) -> "Loss": ...
+    @staticmethod
+    def members() -> List["Loss"]: ...
+    def __eq__(self, other: object, /) -> bool: ...
+    def __ne__(self, other: object, /) -> bool: ...
+    def __hash__(self) -> int: ...
+
+_LossArg = Union[Loss, Literal["none", "huber", "cauchy"]]
+
+@final
+class DistortionModel:
+    """Which lens distortion coefficients ``estimate_camera`` estimates. Members equal (and hash like) their string names."""
+
+    RADIAL: ClassVar["DistortionModel"]
+    RADIAL_TANGENTIAL: ClassVar["DistortionModel"]
+    FULL: ClassVar["DistortionModel"]
+    @property
+    def value(self) -> str: ...
+    @staticmethod
+    def from_name(name: Union["DistortionModel", str]) -> "DistortionModel": ...
+    @staticmethod
+    def members() -> List["DistortionModel"]: ...
+    def __eq__(self, other: object, /) -> bool: ...
+    def __ne__(self, other: object, /) -> bool: ...
+    def __hash__(self) -> int: ...
+
+_DistortionModelArg = Union[DistortionModel, Literal["radial", "radial+tangential", "full"]]
+
+@final
+class Polarity:
+    """Which way the target's contrast goes; ``str(member)`` is its name. Members equal (and hash like) their string names."""
+
+    AUTO: ClassVar["Polarity"]
+    BRIGHT: ClassVar["Polarity"]
+    DARK: ClassVar["Polarity"]
+    @property
+    def value(self) -> str: ...
+    @staticmethod
+    def from_name(name: Union["Polarity", str]) -> "Polarity": ...
+    @staticmethod
+    def members() -> List["Polarity"]: ...
+    def __eq__(self, other: object, /) -> bool: ...
+    def __ne__(self, other: object, /) -> bool: ...
+    def __hash__(self) -> int: ...
+
+_PolarityArg = Union[Polarity, Literal["auto", "bright", "dark"]]
+
+@final
+class Subpixel:
+    """How the detector refines the corners to sub-pixel accuracy. Members equal (and hash like) their string names."""
+
+    EDGE_MODEL: ClassVar["Subpixel"]
+    GRADIENT_LINES: ClassVar["Subpixel"]
+    NONE: ClassVar["Subpixel"]
+    @property
+    def value(self) -> str: ...
+    @staticmethod
+    def from_name(name: Union["Subpixel", str]) -> "Subpixel": ...
+    @staticmethod
+    def members() -> List["Subpixel"]: ...
+    def __eq__(self, other: object, /) -> bool: ...
+    def __ne__(self, other: object, /) -> bool: ...
+    def __hash__(self) -> int: ...
+
+_SubpixelArg = Union[Subpixel, Literal["edge-model", "gradient-lines", "none"]]
+
+@final
+class DhConvention:
+    """The Denavit-Hartenberg form of a table; ``str(member)`` is its name. Members equal (and hash like) their string names."""
+
+    CLASSIC: ClassVar["DhConvention"]
+    MODIFIED: ClassVar["DhConvention"]
+    @property
+    def value(self) -> str: ...
+    @staticmethod
+    def from_name(name: Union["DhConvention", str]) -> "DhConvention": ...
+    @staticmethod
+    def members() -> List["DhConvention"]: ...
+    def __eq__(self, other: object, /) -> bool: ...
+    def __ne__(self, other: object, /) -> bool: ...
+    def __hash__(self) -> int: ...
+
+_DhConventionArg = Union[DhConvention, Literal["classic", "modified"]]
+
+@final
+class JointKind:
+    """A moving joint of a Denavit-Hartenberg row; ``str(member)`` is its name. Members equal (and hash like) their string names."""
+
+    REVOLUTE: ClassVar["JointKind"]
+    PRISMATIC: ClassVar["JointKind"]
+    @property
+    def value(self) -> str: ...
+    @staticmethod
+    def from_name(name: Union["JointKind", str]) -> "JointKind": ...
+    @staticmethod
+    def members() -> List["JointKind"]: ...
+    def __eq__(self, other: object, /) -> bool: ...
+    def __ne__(self, other: object, /) -> bool: ...
+    def __hash__(self) -> int: ...
+
+_JointKindArg = Union[JointKind, Literal["revolute", "prismatic"]]
 
 @final
 class Sensor:
@@ -82,7 +213,7 @@ class CameraEstimate:
     @property
     def singular_values(self) -> _FloatArray: ...
     @property
-    def method(self) -> str: ...
+    def method(self) -> LineMethod: ...
     @property
     def focal_rel_std_per_px(self) -> float: ...
     @property
@@ -103,7 +234,7 @@ def project_points(
 ) -> _FloatArray: ...
 def intrinsics_from_K(K: _ArrayLike, sensor: Sensor) -> Tuple[float, float, Sensor]: ...
 def solve_lines(
-    object_points: _ArrayLike, pixels: _ArrayLike, sensor: Sensor, method: str = "homogeneous"
+    object_points: _ArrayLike, pixels: _ArrayLike, sensor: Sensor, method: Optional[_LineMethodArg] = ...
 ) -> CameraEstimate: ...
 def euler_zyz(rotation: _ArrayLike) -> Tuple[float, float, float]: ...
 def from_euler_zyz(alpha: float, beta: float, gamma: float) -> _FloatArray: ...
@@ -126,9 +257,9 @@ def estimate_camera(
     focal_mm: Optional[float] = None,
     scale: Optional[float] = None,
     distortion: Optional[_ArrayLike] = None,
-    estimate_distortion: Optional[str] = None,
+    estimate_distortion: Optional[_DistortionModelArg] = None,
     sigma_px: Optional[float] = None,
-    loss: str = "none",
+    loss: Optional[_LossArg] = ...,
     loss_scale_px: float = 1.0,
     max_iterations: Optional[int] = None,
 ) -> CameraEstimate: ...
@@ -140,9 +271,9 @@ def estimate_camera_batch(
     focal_mm: Optional[float] = None,
     scale: Optional[float] = None,
     distortion: Optional[_ArrayLike] = None,
-    estimate_distortion: Optional[str] = None,
+    estimate_distortion: Optional[_DistortionModelArg] = None,
     sigma_px: Optional[float] = None,
-    loss: str = "none",
+    loss: Optional[_LossArg] = ...,
     loss_scale_px: float = 1.0,
     max_iterations: Optional[int] = None,
 ) -> List[Union[CameraEstimate, BaseposeError]]: ...
@@ -165,7 +296,7 @@ class SerialChain:
     @staticmethod
     def from_urdf(path_or_xml: str, base_link: str, tip_link: str) -> "SerialChain": ...
     @staticmethod
-    def from_dh(rows: List[Dict[str, Any]], convention: str = "classic") -> "SerialChain": ...
+    def from_dh(rows: List[Dict[str, Any]], convention: Optional[_DhConventionArg] = ...) -> "SerialChain": ...
     @property
     def dof(self) -> int: ...
     @property
@@ -199,24 +330,24 @@ def render_target(
     foreground: float = 220.0,
     seed: int = 0,
     blur_sigma: float = 0.0,
-    polarity: str = "bright",
+    polarity: Optional[_PolarityArg] = ...,
     clutter: int = 0,
     distortion: Optional[_ArrayLike] = None,
 ) -> npt.NDArray[np.uint8]: ...
 def detect_hexagon(
     image: npt.NDArray[np.uint8],
     *,
-    polarity: str = "auto",
+    polarity: Optional[_PolarityArg] = ...,
     roi: Optional[Tuple[int, int, int, int]] = None,
-    subpixel: str = "edge-model",
+    subpixel: Optional[_SubpixelArg] = ...,
     return_report: bool = False,
 ) -> Any: ...
 def detect_hexagon_batch(
     images: Sequence[npt.NDArray[np.uint8]],
     *,
-    polarity: str = "auto",
+    polarity: Optional[_PolarityArg] = ...,
     roi: Optional[Tuple[int, int, int, int]] = None,
-    subpixel: str = "edge-model",
+    subpixel: Optional[_SubpixelArg] = ...,
 ) -> List[Union[_FloatArray, BaseposeError]]: ...
 def decode_image_bytes(data: bytes) -> npt.NDArray[np.uint8]: ...
 
