@@ -21,6 +21,7 @@ pub mod base;
 pub mod camera;
 pub mod config;
 pub mod crlb;
+mod eigen;
 pub mod error;
 pub mod gray;
 pub mod hexagon;

@@ -25,6 +25,7 @@
 
 use nalgebra::{DMatrix, Matrix3, SMatrix, SymmetricEigen, Vector2, Vector3};
 
+use crate::eigen::SmallSymmetric;
 use crate::camera::{project_points, project_with_jacobian, Intrinsics, Sensor};
 use crate::error::{check_finite, Error, Result};
 use crate::pose::Pose;
@@ -355,41 +356,40 @@ fn pair_constraints(points: &[Vector3<f64>], mm: &[Vector2<f64>]) -> Vec<(Vector
 /// deficient M, where squaring loses the small singular values) the SVD of M decides.
 const NORMAL_EQUATIONS_GAP: f64 = 1e-3;
 
-/// Eigenvalues and eigenvectors (column-major) of MᵀM, on fixed-size matrices (no
-/// allocation inside the decomposition) for the solvers' 9 and 6 columns.
-fn normal_eigen(m: &DMatrix<f64>) -> (Vec<f64>, Vec<f64>) {
-    macro_rules! fixed {
-        ($k:literal) => {{
-            let mut mtm = SMatrix::<f64, $k, $k>::zeros();
-            for row in m.row_iter() {
-                for a in 0..$k {
-                    for b in a..$k {
-                        mtm[(a, b)] += row[a] * row[b];
-                    }
-                }
+/// Sorted (descending) singular values of M and its right singular vector of the smallest,
+/// from MᵀM (k×k, far cheaper than the SVD of the N(N−1)/2 × k matrix M) on a fixed-size
+/// matrix: eigenvalues without eigenvectors, the null vector by inverse iteration
+/// ([`crate::eigen`]), the full decomposition when that declines. `None` when MᵀM is not
+/// trusted (see [`NORMAL_EQUATIONS_GAP`]).
+fn normal_null_vector<const K: usize>(m: &DMatrix<f64>) -> Option<(Vec<f64>, Vec<f64>)>
+where
+    SMatrix<f64, K, K>: SmallSymmetric<K>,
+{
+    let mut mtm = SMatrix::<f64, K, K>::zeros();
+    for row in m.row_iter() {
+        for a in 0..K {
+            for b in a..K {
+                mtm[(a, b)] += row[a] * row[b];
             }
-            for a in 0..$k {
-                for b in 0..a {
-                    mtm[(a, b)] = mtm[(b, a)];
-                }
-            }
-            let e = SymmetricEigen::new(mtm);
-            (e.eigenvalues.as_slice().to_vec(), e.eigenvectors.as_slice().to_vec())
-        }};
-    }
-    match m.ncols() {
-        9 => fixed!(9),
-        6 => fixed!(6),
-        _ => {
-            let e = SymmetricEigen::new(m.tr_mul(m));
-            (e.eigenvalues.as_slice().to_vec(), e.eigenvectors.as_slice().to_vec())
         }
     }
+    for a in 0..K {
+        for b in 0..a {
+            mtm[(a, b)] = mtm[(b, a)];
+        }
+    }
+    let ascending = mtm.eigenvalues_ascending();
+    let sorted: Vec<f64> = ascending.iter().rev().map(|l| l.max(0.0).sqrt()).collect();
+    if !(sorted[K - 2] > NORMAL_EQUATIONS_GAP * sorted[0] && sorted.iter().all(|v| v.is_finite())) {
+        return None;
+    }
+    let v = crate::eigen::smallest_eigenvector(&mtm, &ascending).unwrap_or_else(|| mtm.full_smallest_eigenvector());
+    Some((sorted, v.as_slice().to_vec()))
 }
 
 /// Sorted (descending) singular values and the right singular vector of the smallest:
-/// from the symmetric eigen-decomposition of MᵀM (k×k, far cheaper than the SVD of the
-/// N(N−1)/2 × k matrix M) when M is well conditioned, else from the SVD of M.
+/// from the symmetric eigen-decomposition of MᵀM when M is well conditioned, else from
+/// the SVD of M.
 fn smallest_right_singular(m: &DMatrix<f64>) -> Result<(Vec<f64>, Vec<f64>)> {
     // nalgebra's eigen/SVD iterations may not terminate on NaN/inf: never hand them one.
     if !m.iter().all(|v| v.is_finite()) {
@@ -399,14 +399,13 @@ fn smallest_right_singular(m: &DMatrix<f64>) -> Result<(Vec<f64>, Vec<f64>)> {
         });
     }
     let cols = m.ncols();
-    let eig = normal_eigen(m);
-    let mut idx: Vec<usize> = (0..cols).collect();
-    idx.sort_by(|&a, &b| eig.0[b].total_cmp(&eig.0[a]));
-    let sorted: Vec<f64> = idx.iter().map(|&i| eig.0[i].max(0.0).sqrt()).collect();
-    if sorted[cols - 2] > NORMAL_EQUATIONS_GAP * sorted[0] && sorted.iter().all(|v| v.is_finite()) {
-        let last = idx[cols - 1];
-        let v: Vec<f64> = (0..cols).map(|r| eig.1[last * cols + r]).collect();
-        return Ok((sorted, v));
+    let normal = match cols {
+        9 => normal_null_vector::<9>(m),
+        6 => normal_null_vector::<6>(m),
+        _ => None,
+    };
+    if let Some(found) = normal {
+        return Ok(found);
     }
     let svd = m.clone().svd(false, true);
     let Some(v_t) = svd.v_t else {

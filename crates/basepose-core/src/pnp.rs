@@ -16,7 +16,7 @@
 //! [`solve_pose_linear`] tries both, keeps those with every point in front, and returns the
 //! one with the lowest reprojection error; `estimate_camera` refines all of them.
 
-use nalgebra::{Matrix3, SMatrix, SVector, SymmetricEigen, Vector2, Vector3};
+use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
 
 use crate::camera::{Intrinsics, Sensor};
 use crate::error::{Error, Result};
@@ -57,17 +57,6 @@ fn hartley(points: &[Vector2<f64>]) -> (Vector2<f64>, f64) {
     (c, s)
 }
 
-/// The eigenvector of the smallest eigenvalue, from a symmetric eigendecomposition.
-fn smallest_eigenvector<const K: usize>(values: &SVector<f64, K>, vectors: &SMatrix<f64, K, K>) -> SVector<f64, K> {
-    let mut k = 0;
-    for i in 1..K {
-        if values[i] < values[k] {
-            k = i;
-        }
-    }
-    vectors.column(k).into_owned()
-}
-
 /// ref_from_camera from camera_from_ref (R_cr, t_cr).
 fn to_ref_from_camera(r_cr: &Matrix3<f64>, t_cr: &Vector3<f64>) -> Pose {
     let r = r_cr.transpose();
@@ -106,8 +95,7 @@ pub fn pose_from_homography(points: &[Vector3<f64>], rays: &[Vector2<f64>]) -> R
             SVector::<f64, 9>::from_column_slice(&[0.0, 0.0, 0.0, xn.x, xn.y, 1.0, -mn.y * xn.x, -mn.y * xn.y, -mn.y]);
         ata += a * a.transpose() + b * b.transpose();
     }
-    let eig = SymmetricEigen::new(ata);
-    let h = smallest_eigenvector(&eig.eigenvalues, &eig.eigenvectors);
+    let h = crate::eigen::null_vector(&ata);
     let hn = Matrix3::from_row_slice(h.as_slice());
     // Undo the normalisations: m = Tm⁻¹ Hn Tx x.
     let tx = Matrix3::new(sx, 0.0, -sx * cx.x, 0.0, sx, -sx * cx.y, 0.0, 0.0, 1.0);
@@ -170,8 +158,7 @@ pub fn pose_from_dlt(points: &[Vector3<f64>], rays: &[Vector2<f64>]) -> Result<P
         b[11] = -m.y;
         ata += a * a.transpose() + b * b.transpose();
     }
-    let eig = SymmetricEigen::new(ata);
-    let v = smallest_eigenvector(&eig.eigenvalues, &eig.eigenvectors);
+    let v = crate::eigen::null_vector(&ata);
     let pm = SMatrix::<f64, 3, 4>::from_row_slice(v.as_slice());
     // For the normalised points: m ∝ M x̃ + p, x̃ = s (X − c), so R_cr ∝ s M.
     let m = pm.fixed_columns::<3>(0) * s;

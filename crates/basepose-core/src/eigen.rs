@@ -1,0 +1,161 @@
+//! The smallest eigenpair of a small symmetric positive semi-definite matrix: the normal
+//! matrices `MᵀM` of the linear solvers (line-plane, homography, DLT), whose null vector is
+//! the solution.
+//!
+//! The eigenvalues come from nalgebra's implicit symmetric QR (Householder
+//! tridiagonalisation, Wilkinson shifts) *without* accumulating the eigenvectors, which
+//! is most of the cost of a full decomposition at these sizes. The eigenvector of the
+//! smallest eigenvalue `λ₁` then follows by inverse iteration (Golub & Van Loan, *Matrix
+//! Computations*, §8.2.2),
+//!
+//! ```text
+//!     (A − μ I) x_{k+1} = x_k / ‖x_k‖,    μ = λ₁ − τ,    τ = 1e-12 · λ_max,
+//! ```
+//!
+//! by Cholesky (A − μI is positive definite: τ is far above the eigenvalues' rounding
+//! error ε·λ_max). Each step shrinks the other components by `τ / (λ₂ − λ₁ + τ)`; with the
+//! gap `λ₂ − λ₁ ≥ 1e-6 λ_max` required here that is ≤ 1e-6, so two or three steps reach
+//! working precision. The vector is the one the full decomposition returns, up to its sign
+//! and rounding. A smaller gap (the null vector is then ill-determined anyway) returns
+//! `None` and the caller takes the full decomposition or an SVD.
+
+use nalgebra::{Cholesky, SMatrix, SVector};
+
+/// Relative shift below the smallest eigenvalue.
+const SHIFT: f64 = 1e-12;
+/// Smallest accepted gap `(λ₂ − λ₁) / λ_max` for inverse iteration.
+const MIN_GAP: f64 = 1e-6;
+/// Inverse-iteration steps at most (two or three are the rule, see the module doc).
+const MAX_STEPS: usize = 8;
+
+/// The decompositions nalgebra offers for the sizes the solvers use (its symmetric QR
+/// needs a concrete dimension).
+pub(crate) trait SmallSymmetric<const K: usize> {
+    /// Eigenvalues, ascending (entries must be finite).
+    fn eigenvalues_ascending(&self) -> SVector<f64, K>;
+    /// The eigenvector of the smallest eigenvalue from the full decomposition.
+    fn full_smallest_eigenvector(&self) -> SVector<f64, K>;
+}
+
+macro_rules! small_symmetric {
+    ($($k:literal),*) => {$(
+        impl SmallSymmetric<$k> for SMatrix<f64, $k, $k> {
+            fn eigenvalues_ascending(&self) -> SVector<f64, $k> {
+                let mut v = self.symmetric_eigenvalues();
+                v.as_mut_slice().sort_by(f64::total_cmp);
+                v
+            }
+            fn full_smallest_eigenvector(&self) -> SVector<f64, $k> {
+                let eig = nalgebra::SymmetricEigen::new(*self);
+                let mut k = 0;
+                for i in 1..$k {
+                    if eig.eigenvalues[i] < eig.eigenvalues[k] {
+                        k = i;
+                    }
+                }
+                eig.eigenvectors.column(k).into_owned()
+            }
+        }
+    )*};
+}
+small_symmetric!(6, 9, 12);
+
+/// The eigenvector of the smallest eigenvalue of the symmetric PSD matrix `a`: by inverse
+/// iteration when it applies, else from the full decomposition.
+pub(crate) fn null_vector<const K: usize>(a: &SMatrix<f64, K, K>) -> SVector<f64, K>
+where
+    SMatrix<f64, K, K>: SmallSymmetric<K>,
+{
+    let ascending = a.eigenvalues_ascending();
+    smallest_eigenvector(a, &ascending).unwrap_or_else(|| a.full_smallest_eigenvector())
+}
+
+/// The unit eigenvector of the smallest eigenvalue of the symmetric PSD matrix `a`, whose
+/// eigenvalues `ascending` are given (from [`SmallSymmetric::eigenvalues_ascending`]); `None` when the
+/// two smallest are too close for inverse iteration or it fails.
+pub(crate) fn smallest_eigenvector<const K: usize>(
+    a: &SMatrix<f64, K, K>,
+    ascending: &SVector<f64, K>,
+) -> Option<SVector<f64, K>> {
+    if K < 2 {
+        return None;
+    }
+    let top = ascending[K - 1];
+    if !(top > 0.0 && top.is_finite()) || !(ascending[1] - ascending[0] >= MIN_GAP * top) {
+        return None;
+    }
+    let mu = ascending[0] - SHIFT * top;
+    let mut shifted = *a;
+    for k in 0..K {
+        shifted[(k, k)] -= mu;
+    }
+    let ch = Cholesky::new(shifted)?;
+    let mut x = SVector::<f64, K>::repeat(1.0 / (K as f64).sqrt());
+    for _ in 0..MAX_STEPS {
+        let mut y = ch.solve(&x);
+        let norm = y.norm();
+        if !(norm > 0.0 && norm.is_finite()) {
+            return None;
+        }
+        y /= norm;
+        if y.dot(&x) < 0.0 {
+            y = -y;
+        }
+        let change = (y - x).amax();
+        x = y;
+        if change <= 4.0 * f64::EPSILON {
+            return Some(x);
+        }
+    }
+    // Not settled to the last bits: still accurate to the convergence of the last step,
+    // but say so by falling back to the full decomposition.
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::SymmetricEigen;
+
+    /// A PSD matrix Q diag(λ) Qᵀ with a random orthogonal Q.
+    fn psd<const K: usize>(seed: u64, lambdas: [f64; K]) -> SMatrix<f64, K, K> {
+        let mut rng = crate::scene::SceneRng::new(seed);
+        let g = SMatrix::<f64, K, K>::from_fn(|_, _| rng.gaussian());
+        let q = g.qr().q();
+        q * SMatrix::<f64, K, K>::from_diagonal(&SVector::from(lambdas)) * q.transpose()
+    }
+
+    #[test]
+    fn matches_the_full_decomposition() {
+        for seed in 0..50 {
+            let mut l = [0.0; 9];
+            for (k, v) in l.iter_mut().enumerate() {
+                *v = 10f64.powi(k as i32 - 4);
+            }
+            l[0] = if seed % 2 == 0 { 0.0 } else { 1e-9 };
+            let a = psd::<9>(seed, l);
+            let vals = a.eigenvalues_ascending();
+            let v = smallest_eigenvector(&a, &vals).unwrap();
+            assert_eq!(null_vector(&a), v);
+            let full = SymmetricEigen::new(a);
+            let k = full.eigenvalues.imin();
+            let w = full.eigenvectors.column(k).into_owned();
+            let err = (v - w).norm().min((v + w).norm());
+            assert!(err < 1e-10, "seed {seed}: {err:.2e}");
+            let mut sorted = full.eigenvalues;
+            sorted.as_mut_slice().sort_by(f64::total_cmp);
+            assert_eq!(vals, sorted, "the eigenvalues are the same numbers");
+            assert!((a * v).norm() <= 1e-12 * vals[8], "residual {:.2e}", (a * v).norm());
+        }
+    }
+
+    #[test]
+    fn small_gap_is_declined() {
+        let a = psd::<6>(3, [1e-3, 1e-3 + 1e-10, 0.1, 1.0, 2.0, 3.0]);
+        let vals = a.eigenvalues_ascending();
+        assert!(smallest_eigenvector(&a, &vals).is_none());
+        let v = null_vector(&a);
+        assert!((a * v).norm() < 1e-9);
+        assert!(smallest_eigenvector(&SMatrix::<f64, 4, 4>::zeros(), &SVector::zeros()).is_none());
+    }
+}
