@@ -47,7 +47,9 @@ fn main() {
         }
         "known" => {
             for _ in 0..n {
-                acc += estimate_camera(black_box(p), black_box(&noisy), s, &known).unwrap().rms_px;
+                acc += estimate_camera(black_box(p), black_box(&noisy), s, &known)
+                    .unwrap()
+                    .rms_px;
             }
         }
         "dump" => dump(n),
@@ -74,8 +76,14 @@ fn dump(n: usize) {
                 ..Default::default()
             };
             let runs = [
-                ("lines", solve_lines(&sc.points, &px, &sc.sensor, &LineOptions::default())),
-                ("full", estimate_camera(&sc.points, &px, &sc.sensor, &EstimateOptions::default())),
+                (
+                    "lines",
+                    solve_lines(&sc.points, &px, &sc.sensor, &LineOptions::default()),
+                ),
+                (
+                    "full",
+                    estimate_camera(&sc.points, &px, &sc.sensor, &EstimateOptions::default()),
+                ),
                 ("known", estimate_camera(&sc.points, &px, &sc.sensor, &known)),
             ];
             for (what, r) in runs {
@@ -88,7 +96,9 @@ fn dump(n: usize) {
                         v.extend(e.covariance.iter().flat_map(|c| c.iter().copied()));
                         v.push(e.observability.focal_rel_std_per_px);
                         v.push(e.observability.scale_std_per_px);
-                        let rep = e.report.map(|r| (r.iterations, r.final_cost, r.start, r.starts_refined));
+                        let rep = e
+                            .report
+                            .map(|r| (r.iterations, r.final_cost, r.start, r.starts_refined));
                         let nums: Vec<String> = v.iter().map(|x| format!("{x:e}")).collect();
                         println!("{k} {trial} {what} {:?} {rep:?} {}", e.method, nums.join(" "));
                     }

@@ -25,8 +25,8 @@
 
 use nalgebra::{DMatrix, Matrix3, SMatrix, SymmetricEigen, Vector2, Vector3};
 
-use crate::eigen::SmallSymmetric;
 use crate::camera::{project_points, project_with_jacobian, Intrinsics, Sensor};
+use crate::eigen::SmallSymmetric;
 use crate::error::{check_finite, Error, Result};
 use crate::pose::Pose;
 use crate::rotation::nearest_rotation;
@@ -222,6 +222,10 @@ impl CameraEstimate {
     }
 }
 
+/// The target's centroid, principal extents and axes ([`principal_axes`]), computed once
+/// per call and shared by the checks, the solvers and the planar flip.
+pub(crate) type Axes = (Vector3<f64>, [f64; 3], Matrix3<f64>);
+
 /// Principal extents (square roots of the covariance eigenvalues, descending) and axes of
 /// a point set.
 pub(crate) fn principal_axes(points: &[Vector3<f64>]) -> (Vector3<f64>, [f64; 3], Matrix3<f64>) {
@@ -250,6 +254,15 @@ pub fn validate_correspondences(
     pixels: &[Vector2<f64>],
     collinear_threshold: f64,
 ) -> Result<()> {
+    validate_for_lines(points, pixels, collinear_threshold).map(|_| ())
+}
+
+/// [`validate_correspondences`], returning the target's [`Axes`].
+pub(crate) fn validate_for_lines(
+    points: &[Vector3<f64>],
+    pixels: &[Vector2<f64>],
+    collinear_threshold: f64,
+) -> Result<Axes> {
     validate_correspondences_min(
         points,
         pixels,
@@ -260,7 +273,8 @@ pub fn validate_correspondences(
     )
 }
 
-/// [`validate_correspondences`] with another minimum point count (pose-only solvers).
+/// [`validate_correspondences`] with another minimum point count (pose-only solvers);
+/// returns the target's [`Axes`].
 pub(crate) fn validate_correspondences_min(
     points: &[Vector3<f64>],
     pixels: &[Vector2<f64>],
@@ -268,7 +282,7 @@ pub(crate) fn validate_correspondences_min(
     min_points: usize,
     what: &'static str,
     hint: &'static str,
-) -> Result<()> {
+) -> Result<Axes> {
     if points.len() != pixels.len() {
         return Err(Error::LengthMismatch {
             left: "object_points",
@@ -289,7 +303,8 @@ pub(crate) fn validate_correspondences_min(
     check_finite("pixels", pixels.iter().flat_map(|p| p.iter()))?;
     check_magnitude("object_points", points.iter().flat_map(|p| p.iter()), MAX_COORDINATE)?;
     check_magnitude("pixels", pixels.iter().flat_map(|p| p.iter()), MAX_PIXEL)?;
-    let (_, ext, _) = principal_axes(points);
+    let axes = principal_axes(points);
+    let ext = axes.1;
     let size = ext[0];
     if size == 0.0 {
         return Err(Error::DuplicatePoints {
@@ -332,7 +347,7 @@ pub(crate) fn validate_correspondences_min(
             threshold: collinear_threshold,
         });
     }
-    Ok(())
+    Ok(axes)
 }
 
 /// The image lines of all pairs, in normalised sensor coordinates (mm / `norm`), and the
@@ -577,8 +592,8 @@ pub fn solve_lines(
     sensor: &Sensor,
     options: &LineOptions,
 ) -> Result<CameraEstimate> {
-    validate_correspondences(object_points, pixels, options.collinear_threshold)?;
-    let lin = linear_solution(object_points, pixels, sensor, options)?;
+    let axes = validate_for_lines(object_points, pixels, options.collinear_threshold)?;
+    let lin = linear_solution(object_points, &axes, pixels, sensor, options)?;
     let rms_px = rms_reprojection(sensor, &lin.intrinsics, &lin.ref_from_camera, object_points, pixels)?;
     let observability = observability(
         sensor,
@@ -626,6 +641,7 @@ pub(crate) struct LinearSolution {
 /// diagnostics (so the refinement's starts do not pay for them).
 pub(crate) fn linear_solution(
     object_points: &[Vector3<f64>],
+    axes: &Axes,
     pixels: &[Vector2<f64>],
     sensor: &Sensor,
     options: &LineOptions,
@@ -637,14 +653,14 @@ pub(crate) fn linear_solution(
     let norm = if norm > 0.0 && norm.is_finite() { norm } else { 1.0 };
     let mm_n: Vec<Vector2<f64>> = mm.iter().map(|m| m / norm).collect();
 
-    let (_, ext, _) = principal_axes(object_points);
+    let ext = axes.1;
     let planar = ext[2] / ext[0] < options.planar_threshold;
     let method = match options.method {
         LineMethod::Homogeneous if planar => LineMethod::Planar,
         m => m,
     };
     if method == LineMethod::Planar {
-        return solve_planar(object_points, pixels, &mm, &mm_n, norm, sensor, options);
+        return solve_planar(object_points, axes, pixels, &mm, &mm_n, norm, sensor, options);
     }
 
     let cons = pair_constraints(object_points, &mm_n);
@@ -720,8 +736,10 @@ fn finish(
 }
 
 /// The planar variant of SPEC §3.1.
+#[allow(clippy::too_many_arguments)]
 fn solve_planar(
     points: &[Vector3<f64>],
+    axes: &Axes,
     pixels: &[Vector2<f64>],
     mm: &[Vector2<f64>],
     mm_n: &[Vector2<f64>],
@@ -729,7 +747,7 @@ fn solve_planar(
     sensor: &Sensor,
     options: &LineOptions,
 ) -> Result<LinearSolution> {
-    let (c, _, q) = principal_axes(points);
+    let (c, _, q) = *axes;
     let local: Vec<Vector3<f64>> = points.iter().map(|p| q.transpose() * (p - c)).collect();
     let cons = pair_constraints(&local, mm_n);
     let mut m = DMatrix::<f64>::zeros(cons.len(), 6);

@@ -20,7 +20,7 @@ use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
 
 use crate::camera::{Intrinsics, Sensor};
 use crate::error::{Error, Result};
-use crate::lines::{principal_axes, rms_reprojection, validate_correspondences_min};
+use crate::lines::{principal_axes, rms_reprojection, validate_correspondences_min, Axes};
 use crate::pose::Pose;
 use crate::rotation::nearest_rotation;
 
@@ -75,7 +75,12 @@ fn in_front(pose: &Pose, points: &[Vector3<f64>]) -> Result<()> {
 
 /// Pose from the homography between the target's best-fit plane and the image.
 pub fn pose_from_homography(points: &[Vector3<f64>], rays: &[Vector2<f64>]) -> Result<Pose> {
-    let (c, _, q) = principal_axes(points);
+    homography_with_axes(points, &principal_axes(points), rays)
+}
+
+/// [`pose_from_homography`] with the target's axes given.
+fn homography_with_axes(points: &[Vector3<f64>], axes: &Axes, rays: &[Vector2<f64>]) -> Result<Pose> {
+    let (c, _, q) = *axes;
     let local: Vec<Vector2<f64>> = points
         .iter()
         .map(|p| {
@@ -131,6 +136,11 @@ pub fn pose_from_homography(points: &[Vector3<f64>], rays: &[Vector2<f64>]) -> R
 
 /// Pose from the calibrated 3-D DLT (needs ≥ 6 points with relief).
 pub fn pose_from_dlt(points: &[Vector3<f64>], rays: &[Vector2<f64>]) -> Result<Pose> {
+    dlt_with_axes(points, &principal_axes(points), rays)
+}
+
+/// [`pose_from_dlt`] with the target's axes given.
+fn dlt_with_axes(points: &[Vector3<f64>], axes: &Axes, rays: &[Vector2<f64>]) -> Result<Pose> {
     if points.len() < 6 {
         return Err(Error::TooFewPoints {
             what: "the 3-D DLT pose",
@@ -139,7 +149,7 @@ pub fn pose_from_dlt(points: &[Vector3<f64>], rays: &[Vector2<f64>]) -> Result<P
             hint: "",
         });
     }
-    let (c, ext, _) = principal_axes(points);
+    let (c, ext, _) = *axes;
     let s = if ext[0] > 0.0 { 1.0 / ext[0] } else { 1.0 };
     let mut ata = SMatrix::<f64, 12, 12>::zeros();
     for (p, m) in points.iter().zip(rays) {
@@ -183,6 +193,7 @@ pub fn pose_from_dlt(points: &[Vector3<f64>], rays: &[Vector2<f64>]) -> Result<P
 /// error) only when no candidate has every point in front.
 pub(crate) fn pose_candidates(
     points: &[Vector3<f64>],
+    axes: &Axes,
     pixels: &[Vector2<f64>],
     sensor: &Sensor,
     intr: &Intrinsics,
@@ -190,13 +201,13 @@ pub(crate) fn pose_candidates(
     let rays = normalised(sensor, intr, pixels);
     let mut out = Vec::with_capacity(2);
     let mut first_err = None;
-    match pose_from_homography(points, &rays) {
+    match homography_with_axes(points, axes, &rays) {
         Ok(p) => out.push((PoseStart::Homography, p)),
         Err(e) => first_err = Some(e),
     }
-    let (_, ext, _) = principal_axes(points);
+    let ext = axes.1;
     if points.len() >= 6 && ext[2] > DLT_MIN_RELIEF * ext[0] {
-        match pose_from_dlt(points, &rays) {
+        match dlt_with_axes(points, axes, &rays) {
             Ok(p) => out.push((PoseStart::Dlt, p)),
             Err(e) => {
                 first_err.get_or_insert(e);
@@ -225,7 +236,7 @@ pub fn solve_pose_linear(
     sensor: &Sensor,
     intrinsics: &Intrinsics,
 ) -> Result<Pose> {
-    validate_correspondences_min(
+    let axes = validate_correspondences_min(
         object_points,
         pixels,
         1e-4,
@@ -236,7 +247,7 @@ pub fn solve_pose_linear(
     let undist = crate::camera::undistort_pixels(sensor, intrinsics, pixels)?;
     let ideal = Intrinsics::new(intrinsics.focal_mm, intrinsics.scale)?;
     let mut best: Option<(f64, Pose)> = None;
-    for (_, pose) in pose_candidates(object_points, &undist, sensor, &ideal)? {
+    for (_, pose) in pose_candidates(object_points, &axes, &undist, sensor, &ideal)? {
         let rms = rms_reprojection(sensor, &ideal, &pose, object_points, &undist)?;
         if best.as_ref().is_none_or(|(b, _)| rms < *b) {
             best = Some((rms, pose));

@@ -52,7 +52,7 @@ use crate::camera::{
 };
 use crate::error::{check_positive, Error, Result};
 use crate::lines::{
-    linear_solution, observability, principal_axes, validate_correspondences, validate_correspondences_min,
+    linear_solution, observability, principal_axes, validate_correspondences_min, validate_for_lines, Axes,
     CameraEstimate, LineMethod, LineOptions,
 };
 use crate::pnp::{pose_candidates, PoseStart, MIN_POSE_POINTS};
@@ -909,7 +909,12 @@ fn unit_covariance_eigen(
 /// with almost the same image of a (near-)planar target. `None` when it coincides with the
 /// pose (the camera looks along the plane normal) or the camera sits on the centroid.
 pub fn planar_flip(ref_from_camera: &Pose, points: &[Vector3<f64>]) -> Option<Pose> {
-    let (c, _, q) = principal_axes(points);
+    planar_flip_with_axes(ref_from_camera, &principal_axes(points))
+}
+
+/// [`planar_flip`] with the target's axes given.
+fn planar_flip_with_axes(ref_from_camera: &Pose, axes: &Axes) -> Option<Pose> {
+    let (c, _, q) = *axes;
     let n = q.column(2).into_owned();
     let d = c - ref_from_camera.translation;
     let dist = d.norm();
@@ -928,10 +933,14 @@ pub fn planar_flip(ref_from_camera: &Pose, points: &[Vector3<f64>]) -> Option<Po
 }
 
 /// Input checks shared by [`estimate_camera`] and [`refine_camera`]; returns the indices
-/// of the free parameters.
-fn check_inputs(points: &[Vector3<f64>], pixels: &[Vector2<f64>], options: &EstimateOptions) -> Result<Vec<usize>> {
+/// of the free parameters and the target's axes.
+fn check_inputs(
+    points: &[Vector3<f64>],
+    pixels: &[Vector2<f64>],
+    options: &EstimateOptions,
+) -> Result<(Vec<usize>, Axes)> {
     options.validate()?;
-    if options.pose_only() {
+    let axes = if options.pose_only() {
         validate_correspondences_min(
             points,
             pixels,
@@ -939,10 +948,10 @@ fn check_inputs(points: &[Vector3<f64>], pixels: &[Vector2<f64>], options: &Esti
             MIN_POSE_POINTS,
             "the known-intrinsics pose",
             "; the plane-homography start needs 4 points",
-        )?;
+        )?
     } else {
-        validate_correspondences(points, pixels, options.line.collinear_threshold)?;
-    }
+        validate_for_lines(points, pixels, options.line.collinear_threshold)?
+    };
     let free: Vec<usize> = options
         .estimated()
         .iter()
@@ -957,7 +966,7 @@ fn check_inputs(points: &[Vector3<f64>], pixels: &[Vector2<f64>], options: &Esti
             hint: "; the model has more unknowns than the 2N pixel coordinates (estimate fewer distortion coefficients or add points)",
         });
     }
-    Ok(free)
+    Ok((free, axes))
 }
 
 /// The distortion the model starts from.
@@ -1011,7 +1020,7 @@ fn multi_start(
     prob: &Problem,
     free: &[usize],
     starts: Vec<(StartKind, State)>,
-    points: &[Vector3<f64>],
+    axes: &Axes,
     opts: &LmOptions,
 ) -> Result<(Refined, usize)> {
     let mut runs = Runs::default();
@@ -1028,7 +1037,7 @@ fn multi_start(
     }
     let flip_from = runs.best.as_ref().or(runs.best_unconverged.as_ref()).map(|b| b.state);
     if let Some(b) = flip_from {
-        if let Some(pose) = planar_flip(&b.pose, points) {
+        if let Some(pose) = planar_flip_with_axes(&b.pose, axes) {
             let st = State { intr: b.intr, pose };
             runs.consider(run_lm_merging(prob, free, st, opts, &known), StartKind::Flip);
         }
@@ -1130,7 +1139,7 @@ pub fn estimate_camera(
     sensor: &Sensor,
     options: &EstimateOptions,
 ) -> Result<CameraEstimate> {
-    let free = check_inputs(object_points, pixels, options)?;
+    let (free, axes) = check_inputs(object_points, pixels, options)?;
     let dist = start_distortion(&options.distortion);
     let mut starts = Vec::with_capacity(3);
     let mut first_err = None;
@@ -1140,7 +1149,7 @@ pub fn estimate_camera(
         let ideal = Intrinsics::new(f, s)?;
         let intr = ideal.with_distortion(dist);
         let und = undistort_pixels(sensor, &intr, pixels)?;
-        match pose_candidates(object_points, &und, sensor, &ideal) {
+        match pose_candidates(object_points, &axes, &und, sensor, &ideal) {
             Ok(c) => {
                 for (kind, pose) in c {
                     let kind = match kind {
@@ -1158,7 +1167,7 @@ pub fn estimate_camera(
         let lin_pixels: &[Vector2<f64>] = if dist.is_zero() {
             pixels
         } else {
-            let first = linear_solution(object_points, pixels, sensor, &options.line)?;
+            let first = linear_solution(object_points, &axes, pixels, sensor, &options.line)?;
             let approx = Intrinsics::new(
                 options.focal_mm.unwrap_or(first.intrinsics.focal_mm),
                 options.scale.unwrap_or(first.intrinsics.scale),
@@ -1180,7 +1189,7 @@ pub fn estimate_camera(
                 ..options.line
             };
             // The inputs are validated: the bare solution, diagnostics come at the end.
-            match linear_solution(object_points, lin_pixels, sensor, &lo) {
+            match linear_solution(object_points, &axes, lin_pixels, sensor, &lo) {
                 Ok(est) => {
                     planar_done |= est.method == LineMethod::Planar;
                     if singular_values.is_empty() {
@@ -1225,7 +1234,7 @@ pub fn estimate_camera(
             let Ok(und) = undistort_pixels(sensor, &intr, pixels) else {
                 continue;
             };
-            let Ok(c) = pose_candidates(object_points, &und, sensor, &ideal) else {
+            let Ok(c) = pose_candidates(object_points, &axes, &und, sensor, &ideal) else {
                 continue;
             };
             for (kind, pose) in c {
@@ -1257,7 +1266,7 @@ pub fn estimate_camera(
         sensor: *sensor,
         loss: options.lm.loss,
     };
-    let (won, refined) = multi_start(&prob, &free, starts, object_points, &options.lm)?;
+    let (won, refined) = multi_start(&prob, &free, starts, &axes, &options.lm)?;
     finish(
         &prob,
         won,
@@ -1285,7 +1294,7 @@ pub fn refine_camera(
     initial_pose: &Pose,
     options: &EstimateOptions,
 ) -> Result<CameraEstimate> {
-    let free = check_inputs(object_points, pixels, options)?;
+    let (free, _) = check_inputs(object_points, pixels, options)?;
     let mut intr = *initial;
     if let Some(f) = options.focal_mm {
         intr.focal_mm = f;
