@@ -503,11 +503,30 @@ struct Problem<'a> {
 impl Problem<'_> {
     /// The cost, `None` when a point is behind the camera.
     fn cost(&self, st: &State) -> Option<f64> {
+        if !st.intr.distortion.is_zero() || self.loss != RobustLoss::None {
+            let mut c = 0.0;
+            for (p, m) in self.points.iter().zip(self.pixels) {
+                let pc = st.pose.inverse_transform_point(p);
+                let px = project_in_camera(&self.sensor, &st.intr, &pc)?;
+                c += self.loss.rho((px - m).norm_squared()).0;
+            }
+            return Some(0.5 * c);
+        }
+        // The common case (no distortion, least squares), evaluated most often (every
+        // trial step and the merge test's chord): the same arithmetic as above, with the
+        // transpose and the focal lengths taken once and the identity distortion skipped.
+        let rt = st.pose.rotation.transpose();
+        let (fx, fy) = (st.intr.fx(&self.sensor), st.intr.fy(&self.sensor));
+        let (cx, cy) = (self.sensor.cx, self.sensor.cy);
         let mut c = 0.0;
         for (p, m) in self.points.iter().zip(self.pixels) {
-            let pc = st.pose.inverse_transform_point(p);
-            let px = project_in_camera(&self.sensor, &st.intr, &pc)?;
-            c += self.loss.rho((px - m).norm_squared()).0;
+            let pc = rt * (p - st.pose.translation);
+            let z = pc.z;
+            if z <= 0.0 || !z.is_finite() {
+                return None;
+            }
+            let px = Vector2::new(fx * (pc.x / z) + cx, fy * (pc.y / z) + cy);
+            c += (px - m).norm_squared();
         }
         Some(0.5 * c)
     }
@@ -542,14 +561,29 @@ impl Problem<'_> {
             let r = px - m;
             let (rho, w) = self.loss.rho(r.norm_squared());
             c += rho;
-            let jp = SMatrix::<f64, 2, P>::from_fn(|row, col| j[(row, idx[col])] * w.sqrt());
-            // The upper triangle of JᵀWJ (mirrored below), and JᵀWr.
+            // Rows of the weighted Jacobian on the free coordinates (w = 1 without a robust
+            // loss: the multiplications by √w are then skipped, exactly).
+            let sw = w.sqrt();
+            let (mut j0, mut j1) = ([0.0; P], [0.0; P]);
             for col in 0..P {
-                let (u, v) = (jp[(0, col)], jp[(1, col)]);
-                for row in 0..=col {
-                    a[(row, col)] += jp[(0, row)] * u + jp[(1, row)] * v;
+                (j0[col], j1[col]) = (j[(0, idx[col])], j[(1, idx[col])]);
+            }
+            if sw != 1.0 {
+                for col in 0..P {
+                    j0[col] *= sw;
+                    j1[col] *= sw;
                 }
-                g[col] += (u * r.x + v * r.y) * w.sqrt();
+            }
+            // The upper triangle of JᵀWJ (mirrored below), and JᵀWr.
+            let a = a.as_mut_slice();
+            for col in 0..P {
+                let (u, v) = (j0[col], j1[col]);
+                let a_col = &mut a[col * P..col * P + col + 1];
+                for (row, a_rc) in a_col.iter_mut().enumerate() {
+                    *a_rc += j0[row] * u + j1[row] * v;
+                }
+                let gc = u * r.x + v * r.y;
+                g[col] += if sw != 1.0 { gc * sw } else { gc };
             }
         }
         for col in 0..P {
