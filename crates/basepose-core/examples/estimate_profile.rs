@@ -10,7 +10,7 @@
 //! fixed); `dump` prints the estimates (all digits) of n noisy trials on each paper view and
 //! on random scenes, to compare outputs before and after a change. The input of the timed
 //! modes is the criterion bench's: the paper's 150° view, uniform noise σ = 0.25 px, seed 1.
-#![allow(clippy::expect_used, clippy::unwrap_used)]
+#![allow(clippy::expect_used, clippy::unwrap_used, clippy::panic)]
 use basepose_core::lines::{solve_lines, LineOptions};
 use basepose_core::refine::{estimate_camera, EstimateOptions};
 use basepose_core::scene::{Scene, SceneRng, TargetKind};

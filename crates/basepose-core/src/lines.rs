@@ -25,7 +25,7 @@
 
 use nalgebra::{DMatrix, Matrix3, SMatrix, SymmetricEigen, Vector2, Vector3};
 
-use crate::camera::{project_points, project_with_jacobian, Intrinsics, Sensor};
+use crate::camera::{project_in_camera, project_with_jacobian, Intrinsics, Sensor};
 use crate::eigen::SmallSymmetric;
 use crate::error::{check_finite, Error, Result};
 use crate::pose::Pose;
@@ -523,8 +523,13 @@ pub fn rms_reprojection(
     points: &[Vector3<f64>],
     pixels: &[Vector2<f64>],
 ) -> Result<f64> {
-    let proj = project_points(sensor, intr, pose, points)?;
-    let ss: f64 = proj.iter().zip(pixels).map(|(a, b)| (a - b).norm_squared()).sum();
+    // project_points without its allocation (the same arithmetic and error).
+    let mut ss = 0.0;
+    for (index, (p, m)) in points.iter().zip(pixels).enumerate() {
+        let pc = pose.inverse_transform_point(p);
+        let px = project_in_camera(sensor, intr, &pc).ok_or(Error::BehindCamera { index, depth: pc.z })?;
+        ss += (px - m).norm_squared();
+    }
     Ok((ss / points.len().max(1) as f64).sqrt())
 }
 
