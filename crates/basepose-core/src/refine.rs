@@ -398,7 +398,9 @@ impl Chart {
     /// coordinates, given `rc = Rᵀ` and the centroid `t` in the camera frame. With
     /// `q = Rᵀ(P − c)` the point in the camera is `q + t`; `∂/∂ω = −[q]×`,
     /// `∂/∂(a, b, κ) = (e_x, e_y, −t)/κ`, and f = m/κ adds `∂π/∂f · (1/κ, −f/κ)` to the
-    /// (m, κ) columns when f is free. `None` behind the camera.
+    /// (m, κ) columns when f is free. `None` behind the camera. Inlined into
+    /// [`Problem::linearise`] (the hot loop), so the 2×13 Jacobian is not copied out.
+    #[inline(always)]
     fn project(
         &self,
         sensor: &Sensor,
