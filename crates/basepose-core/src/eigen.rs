@@ -1,6 +1,14 @@
 //! The smallest eigenpair of a small symmetric positive semi-definite matrix: the normal
-//! matrices `MᵀM` of the linear solvers (line-plane, homography, DLT), whose null vector is
-//! the solution.
+//! matrices `MᵀM` of the linear pose solvers (plane homography 9×9, calibrated DLT 12×12,
+//! in `pnp`), whose null vector is the solution. The line-plane solver reports all
+//! singular values, so it keeps nalgebra's full decomposition
+//! ([`SmallSymmetric::eigen_decomposition`]): for its 9×9 that is faster on the clock than
+//! eigenvalues plus inverse iteration, whose triangular solves are serial (measured with
+//! the `estimate_profile` example: 1.06–1.15 s against 1.20–1.26 s user time for 200,000
+//! `solve_lines`, although it executes 10 % more instructions).
+//!
+//! The pose solvers need no eigenvalue at all: [`certified_null_vector`] (below) is tried
+//! first. When it declines, the fallback is the following.
 //!
 //! The eigenvalues come from nalgebra's implicit symmetric QR (Householder
 //! tridiagonalisation, Wilkinson shifts) *without* accumulating the eigenvectors, which
@@ -35,6 +43,8 @@ pub(crate) trait SmallSymmetric<const K: usize> {
     fn eigenvalues_ascending(&self) -> SVector<f64, K>;
     /// The eigenvector of the smallest eigenvalue from the full decomposition.
     fn full_smallest_eigenvector(&self) -> SVector<f64, K>;
+    /// The full decomposition: eigenvalues (unsorted) and eigenvectors (columns).
+    fn eigen_decomposition(&self) -> (SVector<f64, K>, SMatrix<f64, K, K>);
     /// [`certified_null_vector`] (its shifted solves need an LU of a concrete size).
     fn certified_null_vector(&self) -> Option<SVector<f64, K>>;
 }
@@ -56,6 +66,10 @@ macro_rules! small_symmetric {
                     }
                 }
                 eig.eigenvectors.column(k).into_owned()
+            }
+            fn eigen_decomposition(&self) -> (SVector<f64, $k>, SMatrix<f64, $k, $k>) {
+                let e = nalgebra::SymmetricEigen::new(*self);
+                (e.eigenvalues, e.eigenvectors)
             }
             fn certified_null_vector(&self) -> Option<SVector<f64, $k>> {
                 certified_null_vector(self, |m| {
