@@ -25,7 +25,8 @@
 
 use nalgebra::{DMatrix, Matrix3, SMatrix, SymmetricEigen, Vector2, Vector3};
 
-use crate::camera::{project_points, project_with_jacobian, Intrinsics, Sensor};
+use crate::camera::{project_in_camera, project_with_jacobian, Intrinsics, Sensor};
+use crate::eigen::SmallSymmetric;
 use crate::error::{check_finite, Error, Result};
 use crate::pose::Pose;
 use crate::rotation::nearest_rotation;
@@ -221,6 +222,10 @@ impl CameraEstimate {
     }
 }
 
+/// The target's centroid, principal extents and axes ([`principal_axes`]), computed once
+/// per call and shared by the checks, the solvers and the planar flip.
+pub(crate) type Axes = (Vector3<f64>, [f64; 3], Matrix3<f64>);
+
 /// Principal extents (square roots of the covariance eigenvalues, descending) and axes of
 /// a point set.
 pub(crate) fn principal_axes(points: &[Vector3<f64>]) -> (Vector3<f64>, [f64; 3], Matrix3<f64>) {
@@ -249,6 +254,15 @@ pub fn validate_correspondences(
     pixels: &[Vector2<f64>],
     collinear_threshold: f64,
 ) -> Result<()> {
+    validate_for_lines(points, pixels, collinear_threshold).map(|_| ())
+}
+
+/// [`validate_correspondences`], returning the target's [`Axes`].
+pub(crate) fn validate_for_lines(
+    points: &[Vector3<f64>],
+    pixels: &[Vector2<f64>],
+    collinear_threshold: f64,
+) -> Result<Axes> {
     validate_correspondences_min(
         points,
         pixels,
@@ -259,7 +273,8 @@ pub fn validate_correspondences(
     )
 }
 
-/// [`validate_correspondences`] with another minimum point count (pose-only solvers).
+/// [`validate_correspondences`] with another minimum point count (pose-only solvers);
+/// returns the target's [`Axes`].
 pub(crate) fn validate_correspondences_min(
     points: &[Vector3<f64>],
     pixels: &[Vector2<f64>],
@@ -267,7 +282,7 @@ pub(crate) fn validate_correspondences_min(
     min_points: usize,
     what: &'static str,
     hint: &'static str,
-) -> Result<()> {
+) -> Result<Axes> {
     if points.len() != pixels.len() {
         return Err(Error::LengthMismatch {
             left: "object_points",
@@ -288,7 +303,8 @@ pub(crate) fn validate_correspondences_min(
     check_finite("pixels", pixels.iter().flat_map(|p| p.iter()))?;
     check_magnitude("object_points", points.iter().flat_map(|p| p.iter()), MAX_COORDINATE)?;
     check_magnitude("pixels", pixels.iter().flat_map(|p| p.iter()), MAX_PIXEL)?;
-    let (_, ext, _) = principal_axes(points);
+    let axes = principal_axes(points);
+    let ext = axes.1;
     let size = ext[0];
     if size == 0.0 {
         return Err(Error::DuplicatePoints {
@@ -331,7 +347,7 @@ pub(crate) fn validate_correspondences_min(
             threshold: collinear_threshold,
         });
     }
-    Ok(())
+    Ok(axes)
 }
 
 /// The image lines of all pairs, in normalised sensor coordinates (mm / `norm`), and the
@@ -355,41 +371,45 @@ fn pair_constraints(points: &[Vector3<f64>], mm: &[Vector2<f64>]) -> Vec<(Vector
 /// deficient M, where squaring loses the small singular values) the SVD of M decides.
 const NORMAL_EQUATIONS_GAP: f64 = 1e-3;
 
-/// Eigenvalues and eigenvectors (column-major) of MᵀM, on fixed-size matrices (no
-/// allocation inside the decomposition) for the solvers' 9 and 6 columns.
-fn normal_eigen(m: &DMatrix<f64>) -> (Vec<f64>, Vec<f64>) {
-    macro_rules! fixed {
-        ($k:literal) => {{
-            let mut mtm = SMatrix::<f64, $k, $k>::zeros();
-            for row in m.row_iter() {
-                for a in 0..$k {
-                    for b in a..$k {
-                        mtm[(a, b)] += row[a] * row[b];
-                    }
-                }
+/// Sorted (descending) singular values of M and its right singular vector of the smallest,
+/// from MᵀM (k×k, far cheaper than the SVD of the N(N−1)/2 × k matrix M) on a fixed-size
+/// matrix (no allocation inside the decomposition). `None` when MᵀM is not trusted (see
+/// [`NORMAL_EQUATIONS_GAP`]).
+fn normal_null_vector<const K: usize>(m: &DMatrix<f64>) -> Option<(Vec<f64>, Vec<f64>)>
+where
+    SMatrix<f64, K, K>: SmallSymmetric<K>,
+{
+    let mut mtm = SMatrix::<f64, K, K>::zeros();
+    for row in m.row_iter() {
+        for a in 0..K {
+            for b in a..K {
+                mtm[(a, b)] += row[a] * row[b];
             }
-            for a in 0..$k {
-                for b in 0..a {
-                    mtm[(a, b)] = mtm[(b, a)];
-                }
-            }
-            let e = SymmetricEigen::new(mtm);
-            (e.eigenvalues.as_slice().to_vec(), e.eigenvectors.as_slice().to_vec())
-        }};
-    }
-    match m.ncols() {
-        9 => fixed!(9),
-        6 => fixed!(6),
-        _ => {
-            let e = SymmetricEigen::new(m.tr_mul(m));
-            (e.eigenvalues.as_slice().to_vec(), e.eigenvectors.as_slice().to_vec())
         }
     }
+    for a in 0..K {
+        for b in 0..a {
+            mtm[(a, b)] = mtm[(b, a)];
+        }
+    }
+    // The full decomposition: its eigenvector accumulation (independent Givens updates)
+    // is faster on the clock than inverse iteration's serial triangular solves here,
+    // though it executes more instructions (measured: 1.10–1.18 s vs 1.15–1.25 s user
+    // for 200,000 solve_lines).
+    let (values, vectors) = mtm.eigen_decomposition();
+    let mut idx: [usize; K] = std::array::from_fn(|i| i);
+    idx.sort_by(|&a, &b| values[b].total_cmp(&values[a]));
+    let sorted: Vec<f64> = idx.iter().map(|&i| values[i].max(0.0).sqrt()).collect();
+    if !(sorted[K - 2] > NORMAL_EQUATIONS_GAP * sorted[0] && sorted.iter().all(|v| v.is_finite())) {
+        return None;
+    }
+    let v = vectors.column(idx[K - 1]);
+    Some((sorted, v.as_slice().to_vec()))
 }
 
 /// Sorted (descending) singular values and the right singular vector of the smallest:
-/// from the symmetric eigen-decomposition of MᵀM (k×k, far cheaper than the SVD of the
-/// N(N−1)/2 × k matrix M) when M is well conditioned, else from the SVD of M.
+/// from the symmetric eigen-decomposition of MᵀM when M is well conditioned, else from
+/// the SVD of M.
 fn smallest_right_singular(m: &DMatrix<f64>) -> Result<(Vec<f64>, Vec<f64>)> {
     // nalgebra's eigen/SVD iterations may not terminate on NaN/inf: never hand them one.
     if !m.iter().all(|v| v.is_finite()) {
@@ -399,14 +419,13 @@ fn smallest_right_singular(m: &DMatrix<f64>) -> Result<(Vec<f64>, Vec<f64>)> {
         });
     }
     let cols = m.ncols();
-    let eig = normal_eigen(m);
-    let mut idx: Vec<usize> = (0..cols).collect();
-    idx.sort_by(|&a, &b| eig.0[b].total_cmp(&eig.0[a]));
-    let sorted: Vec<f64> = idx.iter().map(|&i| eig.0[i].max(0.0).sqrt()).collect();
-    if sorted[cols - 2] > NORMAL_EQUATIONS_GAP * sorted[0] && sorted.iter().all(|v| v.is_finite()) {
-        let last = idx[cols - 1];
-        let v: Vec<f64> = (0..cols).map(|r| eig.1[last * cols + r]).collect();
-        return Ok((sorted, v));
+    let normal = match cols {
+        9 => normal_null_vector::<9>(m),
+        6 => normal_null_vector::<6>(m),
+        _ => None,
+    };
+    if let Some(found) = normal {
+        return Ok(found);
     }
     let svd = m.clone().svd(false, true);
     let Some(v_t) = svd.v_t else {
@@ -509,8 +528,13 @@ pub fn rms_reprojection(
     points: &[Vector3<f64>],
     pixels: &[Vector2<f64>],
 ) -> Result<f64> {
-    let proj = project_points(sensor, intr, pose, points)?;
-    let ss: f64 = proj.iter().zip(pixels).map(|(a, b)| (a - b).norm_squared()).sum();
+    // project_points without its allocation (the same arithmetic and error).
+    let mut ss = 0.0;
+    for (index, (p, m)) in points.iter().zip(pixels).enumerate() {
+        let pc = pose.inverse_transform_point(p);
+        let px = project_in_camera(sensor, intr, &pc).ok_or(Error::BehindCamera { index, depth: pc.z })?;
+        ss += (px - m).norm_squared();
+    }
     Ok((ss / points.len().max(1) as f64).sqrt())
 }
 
@@ -578,8 +602,8 @@ pub fn solve_lines(
     sensor: &Sensor,
     options: &LineOptions,
 ) -> Result<CameraEstimate> {
-    validate_correspondences(object_points, pixels, options.collinear_threshold)?;
-    let lin = linear_solution(object_points, pixels, sensor, options)?;
+    let axes = validate_for_lines(object_points, pixels, options.collinear_threshold)?;
+    let lin = linear_solution(object_points, &axes, pixels, sensor, options)?;
     let rms_px = rms_reprojection(sensor, &lin.intrinsics, &lin.ref_from_camera, object_points, pixels)?;
     let observability = observability(
         sensor,
@@ -627,6 +651,7 @@ pub(crate) struct LinearSolution {
 /// diagnostics (so the refinement's starts do not pay for them).
 pub(crate) fn linear_solution(
     object_points: &[Vector3<f64>],
+    axes: &Axes,
     pixels: &[Vector2<f64>],
     sensor: &Sensor,
     options: &LineOptions,
@@ -638,14 +663,14 @@ pub(crate) fn linear_solution(
     let norm = if norm > 0.0 && norm.is_finite() { norm } else { 1.0 };
     let mm_n: Vec<Vector2<f64>> = mm.iter().map(|m| m / norm).collect();
 
-    let (_, ext, _) = principal_axes(object_points);
+    let ext = axes.1;
     let planar = ext[2] / ext[0] < options.planar_threshold;
     let method = match options.method {
         LineMethod::Homogeneous if planar => LineMethod::Planar,
         m => m,
     };
     if method == LineMethod::Planar {
-        return solve_planar(object_points, pixels, &mm, &mm_n, norm, sensor, options);
+        return solve_planar(object_points, axes, pixels, &mm, &mm_n, norm, sensor, options);
     }
 
     let cons = pair_constraints(object_points, &mm_n);
@@ -721,8 +746,10 @@ fn finish(
 }
 
 /// The planar variant of SPEC §3.1.
+#[allow(clippy::too_many_arguments)]
 fn solve_planar(
     points: &[Vector3<f64>],
+    axes: &Axes,
     pixels: &[Vector2<f64>],
     mm: &[Vector2<f64>],
     mm_n: &[Vector2<f64>],
@@ -730,7 +757,7 @@ fn solve_planar(
     sensor: &Sensor,
     options: &LineOptions,
 ) -> Result<LinearSolution> {
-    let (c, _, q) = principal_axes(points);
+    let (c, _, q) = *axes;
     let local: Vec<Vector3<f64>> = points.iter().map(|p| q.transpose() * (p - c)).collect();
     let cons = pair_constraints(&local, mm_n);
     let mut m = DMatrix::<f64>::zeros(cons.len(), 6);

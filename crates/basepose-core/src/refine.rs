@@ -52,7 +52,7 @@ use crate::camera::{
 };
 use crate::error::{check_positive, Error, Result};
 use crate::lines::{
-    linear_solution, observability, principal_axes, validate_correspondences, validate_correspondences_min,
+    linear_solution, observability, principal_axes, validate_correspondences_min, validate_for_lines, Axes,
     CameraEstimate, LineMethod, LineOptions,
 };
 use crate::pnp::{pose_candidates, PoseStart, MIN_POSE_POINTS};
@@ -398,7 +398,9 @@ impl Chart {
     /// coordinates, given `rc = Rᵀ` and the centroid `t` in the camera frame. With
     /// `q = Rᵀ(P − c)` the point in the camera is `q + t`; `∂/∂ω = −[q]×`,
     /// `∂/∂(a, b, κ) = (e_x, e_y, −t)/κ`, and f = m/κ adds `∂π/∂f · (1/κ, −f/κ)` to the
-    /// (m, κ) columns when f is free. `None` behind the camera.
+    /// (m, κ) columns when f is free. `None` behind the camera. Inlined into
+    /// [`Problem::linearise`] (the hot loop), so the 2×13 Jacobian is not copied out.
+    #[inline(always)]
     fn project(
         &self,
         sensor: &Sensor,
@@ -503,11 +505,30 @@ struct Problem<'a> {
 impl Problem<'_> {
     /// The cost, `None` when a point is behind the camera.
     fn cost(&self, st: &State) -> Option<f64> {
+        if !st.intr.distortion.is_zero() || self.loss != RobustLoss::None {
+            let mut c = 0.0;
+            for (p, m) in self.points.iter().zip(self.pixels) {
+                let pc = st.pose.inverse_transform_point(p);
+                let px = project_in_camera(&self.sensor, &st.intr, &pc)?;
+                c += self.loss.rho((px - m).norm_squared()).0;
+            }
+            return Some(0.5 * c);
+        }
+        // The common case (no distortion, least squares), evaluated most often (every
+        // trial step and the merge test's chord): the same arithmetic as above, with the
+        // transpose and the focal lengths taken once and the identity distortion skipped.
+        let rt = st.pose.rotation.transpose();
+        let (fx, fy) = (st.intr.fx(&self.sensor), st.intr.fy(&self.sensor));
+        let (cx, cy) = (self.sensor.cx, self.sensor.cy);
         let mut c = 0.0;
         for (p, m) in self.points.iter().zip(self.pixels) {
-            let pc = st.pose.inverse_transform_point(p);
-            let px = project_in_camera(&self.sensor, &st.intr, &pc)?;
-            c += self.loss.rho((px - m).norm_squared()).0;
+            let pc = rt * (p - st.pose.translation);
+            let z = pc.z;
+            if z <= 0.0 || !z.is_finite() {
+                return None;
+            }
+            let px = Vector2::new(fx * (pc.x / z) + cx, fy * (pc.y / z) + cy);
+            c += (px - m).norm_squared();
         }
         Some(0.5 * c)
     }
@@ -542,14 +563,29 @@ impl Problem<'_> {
             let r = px - m;
             let (rho, w) = self.loss.rho(r.norm_squared());
             c += rho;
-            let jp = SMatrix::<f64, 2, P>::from_fn(|row, col| j[(row, idx[col])] * w.sqrt());
-            // The upper triangle of JᵀWJ (mirrored below), and JᵀWr.
+            // Rows of the weighted Jacobian on the free coordinates (w = 1 without a robust
+            // loss: the multiplications by √w are then skipped, exactly).
+            let sw = w.sqrt();
+            let (mut j0, mut j1) = ([0.0; P], [0.0; P]);
             for col in 0..P {
-                let (u, v) = (jp[(0, col)], jp[(1, col)]);
-                for row in 0..=col {
-                    a[(row, col)] += jp[(0, row)] * u + jp[(1, row)] * v;
+                (j0[col], j1[col]) = (j[(0, idx[col])], j[(1, idx[col])]);
+            }
+            if sw != 1.0 {
+                for col in 0..P {
+                    j0[col] *= sw;
+                    j1[col] *= sw;
                 }
-                g[col] += (u * r.x + v * r.y) * w.sqrt();
+            }
+            // The upper triangle of JᵀWJ (mirrored below), and JᵀWr.
+            let a = a.as_mut_slice();
+            for col in 0..P {
+                let (u, v) = (j0[col], j1[col]);
+                let a_col = &mut a[col * P..col * P + col + 1];
+                for (row, a_rc) in a_col.iter_mut().enumerate() {
+                    *a_rc += j0[row] * u + j1[row] * v;
+                }
+                let gc = u * r.x + v * r.y;
+                g[col] += if sw != 1.0 { gc * sw } else { gc };
             }
         }
         for col in 0..P {
@@ -909,7 +945,12 @@ fn unit_covariance_eigen(
 /// with almost the same image of a (near-)planar target. `None` when it coincides with the
 /// pose (the camera looks along the plane normal) or the camera sits on the centroid.
 pub fn planar_flip(ref_from_camera: &Pose, points: &[Vector3<f64>]) -> Option<Pose> {
-    let (c, _, q) = principal_axes(points);
+    planar_flip_with_axes(ref_from_camera, &principal_axes(points))
+}
+
+/// [`planar_flip`] with the target's axes given.
+fn planar_flip_with_axes(ref_from_camera: &Pose, axes: &Axes) -> Option<Pose> {
+    let (c, _, q) = *axes;
     let n = q.column(2).into_owned();
     let d = c - ref_from_camera.translation;
     let dist = d.norm();
@@ -928,10 +969,14 @@ pub fn planar_flip(ref_from_camera: &Pose, points: &[Vector3<f64>]) -> Option<Po
 }
 
 /// Input checks shared by [`estimate_camera`] and [`refine_camera`]; returns the indices
-/// of the free parameters.
-fn check_inputs(points: &[Vector3<f64>], pixels: &[Vector2<f64>], options: &EstimateOptions) -> Result<Vec<usize>> {
+/// of the free parameters and the target's axes.
+fn check_inputs(
+    points: &[Vector3<f64>],
+    pixels: &[Vector2<f64>],
+    options: &EstimateOptions,
+) -> Result<(Vec<usize>, Axes)> {
     options.validate()?;
-    if options.pose_only() {
+    let axes = if options.pose_only() {
         validate_correspondences_min(
             points,
             pixels,
@@ -939,10 +984,10 @@ fn check_inputs(points: &[Vector3<f64>], pixels: &[Vector2<f64>], options: &Esti
             MIN_POSE_POINTS,
             "the known-intrinsics pose",
             "; the plane-homography start needs 4 points",
-        )?;
+        )?
     } else {
-        validate_correspondences(points, pixels, options.line.collinear_threshold)?;
-    }
+        validate_for_lines(points, pixels, options.line.collinear_threshold)?
+    };
     let free: Vec<usize> = options
         .estimated()
         .iter()
@@ -957,7 +1002,7 @@ fn check_inputs(points: &[Vector3<f64>], pixels: &[Vector2<f64>], options: &Esti
             hint: "; the model has more unknowns than the 2N pixel coordinates (estimate fewer distortion coefficients or add points)",
         });
     }
-    Ok(free)
+    Ok((free, axes))
 }
 
 /// The distortion the model starts from.
@@ -1011,7 +1056,7 @@ fn multi_start(
     prob: &Problem,
     free: &[usize],
     starts: Vec<(StartKind, State)>,
-    points: &[Vector3<f64>],
+    axes: &Axes,
     opts: &LmOptions,
 ) -> Result<(Refined, usize)> {
     let mut runs = Runs::default();
@@ -1028,7 +1073,7 @@ fn multi_start(
     }
     let flip_from = runs.best.as_ref().or(runs.best_unconverged.as_ref()).map(|b| b.state);
     if let Some(b) = flip_from {
-        if let Some(pose) = planar_flip(&b.pose, points) {
+        if let Some(pose) = planar_flip_with_axes(&b.pose, axes) {
             let st = State { intr: b.intr, pose };
             runs.consider(run_lm_merging(prob, free, st, opts, &known), StartKind::Flip);
         }
@@ -1130,7 +1175,7 @@ pub fn estimate_camera(
     sensor: &Sensor,
     options: &EstimateOptions,
 ) -> Result<CameraEstimate> {
-    let free = check_inputs(object_points, pixels, options)?;
+    let (free, axes) = check_inputs(object_points, pixels, options)?;
     let dist = start_distortion(&options.distortion);
     let mut starts = Vec::with_capacity(3);
     let mut first_err = None;
@@ -1140,7 +1185,7 @@ pub fn estimate_camera(
         let ideal = Intrinsics::new(f, s)?;
         let intr = ideal.with_distortion(dist);
         let und = undistort_pixels(sensor, &intr, pixels)?;
-        match pose_candidates(object_points, &und, sensor, &ideal) {
+        match pose_candidates(object_points, &axes, &und, sensor, &ideal) {
             Ok(c) => {
                 for (kind, pose) in c {
                     let kind = match kind {
@@ -1158,7 +1203,7 @@ pub fn estimate_camera(
         let lin_pixels: &[Vector2<f64>] = if dist.is_zero() {
             pixels
         } else {
-            let first = linear_solution(object_points, pixels, sensor, &options.line)?;
+            let first = linear_solution(object_points, &axes, pixels, sensor, &options.line)?;
             let approx = Intrinsics::new(
                 options.focal_mm.unwrap_or(first.intrinsics.focal_mm),
                 options.scale.unwrap_or(first.intrinsics.scale),
@@ -1180,7 +1225,7 @@ pub fn estimate_camera(
                 ..options.line
             };
             // The inputs are validated: the bare solution, diagnostics come at the end.
-            match linear_solution(object_points, lin_pixels, sensor, &lo) {
+            match linear_solution(object_points, &axes, lin_pixels, sensor, &lo) {
                 Ok(est) => {
                     planar_done |= est.method == LineMethod::Planar;
                     if singular_values.is_empty() {
@@ -1225,7 +1270,7 @@ pub fn estimate_camera(
             let Ok(und) = undistort_pixels(sensor, &intr, pixels) else {
                 continue;
             };
-            let Ok(c) = pose_candidates(object_points, &und, sensor, &ideal) else {
+            let Ok(c) = pose_candidates(object_points, &axes, &und, sensor, &ideal) else {
                 continue;
             };
             for (kind, pose) in c {
@@ -1257,7 +1302,7 @@ pub fn estimate_camera(
         sensor: *sensor,
         loss: options.lm.loss,
     };
-    let (won, refined) = multi_start(&prob, &free, starts, object_points, &options.lm)?;
+    let (won, refined) = multi_start(&prob, &free, starts, &axes, &options.lm)?;
     finish(
         &prob,
         won,
@@ -1285,7 +1330,7 @@ pub fn refine_camera(
     initial_pose: &Pose,
     options: &EstimateOptions,
 ) -> Result<CameraEstimate> {
-    let free = check_inputs(object_points, pixels, options)?;
+    let (free, _) = check_inputs(object_points, pixels, options)?;
     let mut intr = *initial;
     if let Some(f) = options.focal_mm {
         intr.focal_mm = f;
