@@ -44,6 +44,14 @@
 //! direction the data do not determine (variance inflation above 1e10, or a singular
 //! matrix, whose eigenvalues are then floored at 1e-14 of the largest) sets
 //! `CameraEstimate::unobservable` and shows as a huge variance, never as a confident one.
+//!
+//! Ambiguity term: near-planar targets at weak perspective have a second pose (the planar
+//! flip, or another converged minimum) that fits nearly as well, where the local
+//! `(JᵀJ)⁻¹` sees only one. The covariance adds the second moment about the estimate of
+//! those rivals, each weighted by its likelihood `exp(−(Eᵢ − E₀)/σ²)` relative to the
+//! winner (a two-point mixture), so a confident pose is never reported when a rival a
+//! large step away explains the pixels as well (found by the stress tests of issue #10:
+//! a 30 px bolt with f known gave a 100 % translation error with a 1.4 % std).
 
 use nalgebra::{Cholesky, Matrix2, Matrix3, SMatrix, SVector, SymmetricEigen, Vector2, Vector3};
 
@@ -1007,13 +1015,14 @@ impl Runs {
 }
 
 /// Refines every start, then the flip of the best; the lowest-cost converged run wins.
+/// Also returns every distinct converged minimum (the winner among them).
 fn multi_start(
     prob: &Problem,
     free: &[usize],
     starts: Vec<(StartKind, State)>,
     points: &[Vector3<f64>],
     opts: &LmOptions,
-) -> Result<(Refined, usize)> {
+) -> Result<(Refined, usize, Vec<State>)> {
     let mut runs = Runs::default();
     // Converged minima so far: a later start heading into one of them is stopped there.
     let mut known: Vec<(State, f64)> = Vec::with_capacity(3);
@@ -1030,12 +1039,19 @@ fn multi_start(
     if let Some(b) = flip_from {
         if let Some(pose) = planar_flip(&b.pose, points) {
             let st = State { intr: b.intr, pose };
-            runs.consider(run_lm_merging(prob, free, st, opts, &known), StartKind::Flip);
+            let r = run_lm_merging(prob, free, st, opts, &known);
+            if let Ok((x, core)) = &r {
+                if core.stop.converged() && !core.merged {
+                    known.push((*x, core.final_cost));
+                }
+            }
+            runs.consider(r, StartKind::Flip);
         }
     }
     let refined = runs.refined;
+    let minima = known.into_iter().map(|(x, _)| x).collect();
     match (runs.best, runs.best_unconverged, runs.first_err) {
-        (Some(b), _, _) => Ok((b, refined)),
+        (Some(b), _, _) => Ok((b, refined, minima)),
         (None, Some(b), _) => Err(Error::NotConverged {
             what: "Levenberg-Marquardt",
             reason: format!(
@@ -1056,11 +1072,62 @@ fn multi_start(
     }
 }
 
-/// The final estimate: covariance, observability, report.
+/// Relative likelihood below which a rival pose adds nothing to the covariance.
+const AMBIGUITY_MIN_WEIGHT: f64 = 1e-12;
+
+/// The ambiguity term of the covariance (see the module doc): the second moment about
+/// `best` of the rival poses `rivals`, each weighted by its likelihood relative to `best`
+/// under i.i.d. Gaussian pixel noise σ, `wᵢ = exp(−(Eᵢ − E₀)/σ²)` with the unweighted costs
+/// `E = ½ Σ‖r‖²`: `Σᵢ wᵢ δᵢ δᵢᵀ / (1 + Σᵢ wᵢ)` over the estimated parameters, δᵢ the
+/// parameter difference (δθ with `Rᵢ = exp([δθ]×)·R̂`). A rival within one local standard
+/// deviation of `best` (`δᵀ JᵀJ δ < σ²`, `jtj` the normal matrix at `best`) is the same
+/// minimum and is skipped. Zero when every rival is clearly worse.
+fn ambiguity_moment(
+    prob: &Problem,
+    best: &State,
+    rivals: &[State],
+    jtj: &SMatrix<f64, FULL_PARAMETERS, FULL_PARAMETERS>,
+    estimated: &[bool; FULL_PARAMETERS],
+    sigma: f64,
+) -> SMatrix<f64, FULL_PARAMETERS, FULL_PARAMETERS> {
+    let mut moment = SMatrix::<f64, FULL_PARAMETERS, FULL_PARAMETERS>::zeros();
+    let cost = |st: &State| reprojection_cost(&prob.sensor, &st.intr, &st.pose, prob.points, prob.pixels);
+    let Some(c0) = cost(best) else {
+        return moment;
+    };
+    let mut total = 1.0;
+    for rival in rivals {
+        let Some(c) = cost(rival) else { continue };
+        let w = (-(c - c0) / (sigma * sigma)).exp().min(1.0);
+        if !(w > AMBIGUITY_MIN_WEIGHT) {
+            continue;
+        }
+        let dth = log_so3(&(rival.pose.rotation * best.pose.rotation.transpose()));
+        let d = SVector::<f64, FULL_PARAMETERS>::from_fn(|k, _| {
+            if !estimated[k] {
+                0.0
+            } else if (2..5).contains(&k) {
+                dth[k - 2]
+            } else {
+                rival.value(k) - best.value(k)
+            }
+        });
+        if d.iter().all(|v| v.is_finite()) && (d.transpose() * jtj * d)[0] >= sigma * sigma {
+            moment += d * d.transpose() * w;
+            total += w;
+        }
+    }
+    moment / total
+}
+
+/// The final estimate: covariance (with the ambiguity term of `rivals`), observability,
+/// report.
+#[allow(clippy::too_many_arguments)]
 fn finish(
     prob: &Problem,
     won: Refined,
     refined: usize,
+    rivals: &[State],
     estimated: [bool; FULL_PARAMETERS],
     options: &EstimateOptions,
     singular_values: Vec<f64>,
@@ -1073,7 +1140,7 @@ fn finish(
     let dof = 2 * n - p.min(2 * n);
     let sigma = options.sigma_px.or_else(|| (dof > 0).then(|| (ss / dof as f64).sqrt()));
     let (unit, unobservable) = unit_covariance(&jtj, &estimated);
-    let full = sigma.map(|s| unit * (s * s));
+    let full = sigma.map(|s| unit * (s * s) + ambiguity_moment(prob, &st, rivals, &jtj, &estimated, s));
     let covariance = full.map(|c| c.fixed_view::<8, 8>(0, 0).into_owned());
     let obs = observability(
         &prob.sensor,
@@ -1257,11 +1324,19 @@ pub fn estimate_camera(
         sensor: *sensor,
         loss: options.lm.loss,
     };
-    let (won, refined) = multi_start(&prob, &free, starts, object_points, &options.lm)?;
+    let (won, refined, minima) = multi_start(&prob, &free, starts, object_points, &options.lm)?;
+    // Rivals of the winner: the other converged minima and its own planar flip (not
+    // refined: at weak perspective the flip is a point of the same flat valley).
+    let mut rivals = minima;
+    rivals.extend(planar_flip(&won.state.pose, object_points).map(|pose| State {
+        intr: won.state.intr,
+        pose,
+    }));
     finish(
         &prob,
         won,
         refined,
+        &rivals,
         options.estimated(),
         options,
         singular_values,
@@ -1340,6 +1415,7 @@ pub fn refine_camera(
         &prob,
         won,
         1,
+        &[],
         options.estimated(),
         options,
         Vec::new(),

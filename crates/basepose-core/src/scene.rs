@@ -244,8 +244,30 @@ impl Scene {
         span_px: (f64, f64),
         max_tilt_deg: f64,
     ) -> Result<Self> {
+        Self::random_view_with(
+            rng,
+            points,
+            normal,
+            span_px,
+            max_tilt_deg,
+            Intrinsics::new(PAPER_FOCAL_MM, 1.0)?,
+        )
+    }
+
+    /// [`Scene::random_view`] through other intrinsics (e.g. a 1 mm or a 500 mm lens) on
+    /// the paper's sensor.
+    ///
+    /// # Errors
+    /// As [`Scene::random_view`].
+    pub fn random_view_with(
+        rng: &mut SceneRng,
+        points: &[Vector3<f64>],
+        normal: &Vector3<f64>,
+        span_px: (f64, f64),
+        max_tilt_deg: f64,
+        intr: Intrinsics,
+    ) -> Result<Self> {
         let sensor = Sensor::paper();
-        let intr = Intrinsics::new(PAPER_FOCAL_MM, 1.0)?;
         let n = points.len().max(1) as f64;
         let centroid = points.iter().sum::<Vector3<f64>>() / n;
         let normal = normal.try_normalize(1e-12).unwrap_or(Vector3::z());
@@ -360,6 +382,58 @@ impl Scene {
             &self.intrinsics,
             &self.ref_from_camera,
             &opts,
+        )
+    }
+
+    /// The view whose target points are the back-projections of `pixels` at the given
+    /// depths along the optical axis (distortion-free `intrinsics`): puts points exactly
+    /// where a test wants them in the image (on the border, nearly on top of each other).
+    ///
+    /// # Errors
+    /// [`Error::LengthMismatch`](crate::Error::LengthMismatch) when the lengths differ,
+    /// [`Error::InvalidValue`](crate::Error::InvalidValue) for a depth that is not finite
+    /// and > 0 or a non-finite pixel.
+    pub fn from_pixels(
+        sensor: Sensor,
+        intrinsics: Intrinsics,
+        ref_from_camera: Pose,
+        pixels: &[Vector2<f64>],
+        depths: &[f64],
+    ) -> Result<Self> {
+        if pixels.len() != depths.len() {
+            return Err(crate::error::Error::LengthMismatch {
+                left: "pixels",
+                left_len: pixels.len(),
+                right: "depths",
+                right_len: depths.len(),
+            });
+        }
+        let (fx, fy) = (intrinsics.fx(&sensor), intrinsics.fy(&sensor));
+        let mut points = Vec::with_capacity(pixels.len());
+        for (p, &z) in pixels.iter().zip(depths) {
+            crate::error::check_positive("depths", z)?;
+            crate::error::check_finite("pixels", p.iter())?;
+            let point_in_camera = Vector3::new((p.x - sensor.cx) / fx * z, (p.y - sensor.cy) / fy * z, z);
+            points.push(ref_from_camera.transform_point(&point_in_camera));
+        }
+        Self::new(sensor, intrinsics, ref_from_camera, points)
+    }
+
+    /// The same view with every length mapped by `p ↦ factor·p + offset` (target points
+    /// and camera centre): another length unit (`factor` 10 takes cm to mm, 1e-5 cm to
+    /// km) and a target far from the origin of {R}. The image does not change.
+    ///
+    /// # Errors
+    /// [`Error::InvalidValue`](crate::Error::InvalidValue) for a `factor` that is not
+    /// finite and > 0.
+    pub fn moved(&self, factor: f64, offset: Vector3<f64>) -> Result<Self> {
+        crate::error::check_positive("factor", factor)?;
+        let map = |p: &Vector3<f64>| p * factor + offset;
+        Self::new(
+            self.sensor,
+            self.intrinsics,
+            Pose::new(self.ref_from_camera.rotation, map(&self.ref_from_camera.translation)),
+            self.points.iter().map(map).collect(),
         )
     }
 

@@ -75,7 +75,16 @@ impl PySensor {
     #[pyo3(name = "K")]
     fn k<'py>(&self, py: Python<'py>, focal_mm: f64, scale: f64) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let i = Intrinsics::new(focal_mm, scale).py_err()?;
-        Ok(to_array(py, &i.k_matrix(&self.inner)))
+        let k = i.k_matrix(&self.inner);
+        // Found by the hypothesis tests: f = S = 1e300 overflowed S f/dx to inf.
+        if !k.iter().all(|v| v.is_finite()) {
+            return Err(crate::errors::to_py(basepose_core::Error::InvalidValue {
+                argument: "focal_mm",
+                value: focal_mm,
+                reason: "S·f/dx or f/dy overflows: the pinhole matrix would not be finite",
+            }));
+        }
+        Ok(to_array(py, &k))
     }
 
     fn __repr__(&self) -> String {
