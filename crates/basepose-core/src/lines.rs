@@ -183,6 +183,7 @@ pub struct CameraEstimate {
     pub estimated: [bool; 13],
     /// The pixel standard deviation behind the covariance: the caller's `sigma_px`, or the
     /// one estimated from the residual with 2N − p degrees of freedom; `None` when neither.
+    /// The residual's also replaces a given `sigma_px` it exceeds fourfold (a misfit).
     pub sigma_px_used: Option<f64>,
     /// True when some estimated direction is not observable from these data (the
     /// normal equations are singular to working precision: a critical configuration, a

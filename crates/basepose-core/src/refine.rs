@@ -1072,6 +1072,11 @@ fn multi_start(
     }
 }
 
+/// Residual σ (`√(Σ‖r‖²/(2N − p))`) above this multiple of the given `sigma_px` marks a
+/// misfit; the covariance then uses the residual's σ. A reduced χ² of 16 has probability
+/// below 1e-12 on 4 degrees of freedom.
+const MISFIT_RATIO: f64 = 4.0;
+
 /// Relative likelihood below which a rival pose adds nothing to the covariance.
 const AMBIGUITY_MIN_WEIGHT: f64 = 1e-12;
 
@@ -1138,7 +1143,14 @@ fn finish(
     let n = prob.points.len();
     let p = estimated.iter().filter(|&&e| e).count();
     let dof = 2 * n - p.min(2 * n);
-    let sigma = options.sigma_px.or_else(|| (dof > 0).then(|| (ss / dof as f64).sqrt()));
+    let residual_sigma = (dof > 0).then(|| (ss / dof as f64).sqrt());
+    // A given σ that the residual contradicts (a wrong minimum, outliers) would make a
+    // confident covariance of a misfit: the residual's σ is used instead.
+    let sigma = match (options.sigma_px, residual_sigma) {
+        (Some(s), Some(r)) if r > MISFIT_RATIO * s => Some(r),
+        (Some(s), _) => Some(s),
+        (None, r) => r,
+    };
     let (unit, unobservable) = unit_covariance(&jtj, &estimated);
     let full = sigma.map(|s| unit * (s * s) + ambiguity_moment(prob, &st, rivals, &jtj, &estimated, s));
     let covariance = full.map(|c| c.fixed_view::<8, 8>(0, 0).into_owned());

@@ -98,7 +98,7 @@ pub struct RenderOptions {
     pub foreground: f64,
     /// Bright or dark target (see [`Polarity`]).
     pub polarity: Polarity,
-    /// Number of clutter shapes to draw (0 = none).
+    /// Number of clutter shapes to draw (0 = none, at most [`MAX_CLUTTER`]).
     pub clutter: usize,
     /// Seed of the noise and clutter.
     pub seed: u64,
@@ -120,6 +120,9 @@ impl Default for RenderOptions {
         }
     }
 }
+
+/// Largest accepted [`RenderOptions::clutter`].
+pub const MAX_CLUTTER: usize = 1000;
 
 impl RenderOptions {
     fn validate(&self) -> Result<()> {
@@ -154,6 +157,14 @@ impl RenderOptions {
                 argument: "blur_sigma",
                 value: self.blur_sigma,
                 reason: "must be ≤ 50 px",
+            });
+        }
+        // Found by the hypothesis tests: clutter = 2³¹ drew shapes for hours.
+        if self.clutter > MAX_CLUTTER {
+            return Err(Error::InvalidValue {
+                argument: "clutter",
+                value: self.clutter as f64,
+                reason: "must be ≤ 1000 shapes",
             });
         }
         if let Antialias::Supersample(k) = self.antialias {

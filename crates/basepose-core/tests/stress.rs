@@ -337,7 +337,16 @@ fn assert_finite_estimate(name: &str, est: &CameraEstimate) {
 }
 
 /// Classifies one camera estimate against the truth (σ = [`SIGMA`] true pixel noise).
-fn audit_camera(tally: &mut Tally, name: &str, scene: &Scene, result: Result<CameraEstimate>, q: (f64, f64)) {
+/// With `sigma_estimated` the covariance is rescaled from the σ the estimate used to the
+/// true [`SIGMA`] (the test is then of the shape of the covariance, not of σ̂).
+fn audit_camera(
+    tally: &mut Tally,
+    name: &str,
+    scene: &Scene,
+    result: Result<CameraEstimate>,
+    q: (f64, f64),
+    sigma_estimated: bool,
+) {
     let est = match result {
         Ok(e) => e,
         Err(e) => return tally.error(&e),
@@ -350,7 +359,11 @@ fn audit_camera(tally: &mut Tally, name: &str, scene: &Scene, result: Result<Cam
     let Some(full) = est.full_covariance else {
         panic!("{name}: an estimate without covariance although σ was given");
     };
-    let sigma_used = est.sigma_px_used.unwrap_or(SIGMA);
+    let sigma_used = if sigma_estimated {
+        est.sigma_px_used.unwrap_or(SIGMA)
+    } else {
+        SIGMA
+    };
     let cov = DMatrix::from_fn(8, 8, |i, j| full[(i, j)] * (SIGMA / sigma_used).powi(2));
     let free: Vec<usize> = (0..8).filter(|&k| est.estimated[k]).collect();
     let e = error_vector(
@@ -434,7 +447,7 @@ fn stress_estimate(options: impl Fn(&Scene) -> EstimateOptions, seed: u64) -> Ve
         for _ in 0..TRIALS {
             let px = c.scene.noisy_pixels_gaussian(&mut rng, SIGMA);
             let r = estimate_camera(&c.scene.points, &px, &c.scene.sensor, &opts);
-            audit_camera(&mut tally, &c.name, &c.scene, r, q);
+            audit_camera(&mut tally, &c.name, &c.scene, r, q, opts.sigma_px.is_none());
         }
         println!("{:<55} {}", c.name, tally.summary());
         lies.extend(tally.lies);
@@ -644,4 +657,41 @@ fn locator_never_lies() {
         }
     }
     assert!(lies.is_empty(), "{} lies:\n{}", lies.len(), lies.join("\n"));
+}
+
+#[test]
+fn a_given_sigma_contradicted_by_the_residual_is_not_trusted() {
+    // One vertex 30 px off with σ = 0.25 px claimed: before the misfit rule the covariance
+    // used 0.25 px and reported a confident pose far from the truth.
+    let q = quantiles();
+    let mut tally = Tally::default();
+    for view in 0..5 {
+        for bad in 0..6 {
+            let scene = Scene::paper(view).unwrap();
+            let mut px = scene.pixels.clone();
+            px[bad] += Vector2::new(30.0, -20.0);
+            for known in [false, true] {
+                let opts = EstimateOptions {
+                    focal_mm: known.then_some(17.5),
+                    scale: known.then_some(1.0),
+                    sigma_px: Some(SIGMA),
+                    ..EstimateOptions::default()
+                };
+                let r = estimate_camera(&scene.points, &px, &scene.sensor, &opts);
+                if let Ok(e) = &r {
+                    assert!(e.sigma_px_used.unwrap() > 4.0 * SIGMA, "view {view}: {e:?}");
+                }
+                audit_camera(
+                    &mut tally,
+                    &format!("view {view}, vertex {bad} off"),
+                    &scene,
+                    r,
+                    q,
+                    false,
+                );
+            }
+        }
+    }
+    println!("{}", tally.summary());
+    assert!(tally.lies.is_empty(), "{}", tally.lies.join("\n"));
 }
