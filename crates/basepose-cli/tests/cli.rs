@@ -538,6 +538,22 @@ fn batch_locates_good_frames_and_reports_the_bad_one() {
         "{bad:?}"
     );
     assert!(bad[2].is_empty());
+    // Determinism (issue #10): the same CSV, byte for byte, with 1 and 4 rayon threads
+    // (the frame from which the progress bar counts is irrelevant; rows keep input order).
+    let first = std::fs::read(&csv).unwrap();
+    for threads in ["1", "4"] {
+        let out = Command::new(env!("CARGO_BIN_EXE_basepose"))
+            .args(args)
+            .current_dir(root())
+            .env("RAYON_NUM_THREADS", threads)
+            .output()
+            .expect("run basepose");
+        assert_eq!(out.status.code(), Some(0));
+        assert!(
+            std::fs::read(&csv).unwrap() == first,
+            "batch CSV differs with {threads} threads"
+        );
+    }
     // JSON summary carries the same outcome.
     let mut json_args = args.to_vec();
     json_args.extend(["--format", "json"]);
