@@ -1,14 +1,19 @@
 //! Numeric stress tests (issue #10, item 3): extreme but legal inputs to `solve_lines`,
 //! `estimate_camera` (f and S free, and known), `crlb` and the `Locator`.
 //!
-//! The property: every result is either a typed error, or flagged unobservable, or its
-//! actual error is consistent with its reported covariance — the Mahalanobis distance of
-//! the error under the covariance (rescaled to the true σ when σ was estimated) below the
-//! χ² quantile of tail probability [`TAIL`]. A finite pose with a small reported
-//! uncertainty and a large actual error (a "lie") fails the test. The scenes: the paper's
-//! bolt in mm, cm and km and far from the origin; cameras from a few pixels of target to
-//! one filling the image; f from 1 to 500 mm; points on the image border; near-duplicate
-//! pixels; nearly collinear, nearly planar and near-critical (SPEC §3.1) configurations.
+//! The property: every result is either a typed error, or flagged unobservable, or
+//! reported wide (a relative uncertainty of at least [`WIDE`], as the user reads it off
+//! the estimate), or its actual error is consistent with its reported covariance: every
+//! estimated parameter within z standard deviations of the truth, z the two-sided normal
+//! quantile of [`TAIL`] shared by the parameters (the covariance rescaled to the true σ
+//! when σ was estimated). A finite pose with a small reported uncertainty and a large
+//! actual error (a "lie") fails the test. The joint Mahalanobis distance is printed too:
+//! the f–distance valley of the near-planar bolt is curved in (f, T), so a 1σ error along
+//! it has a large d² under the linearised covariance while every marginal is honest.
+//! The scenes: the paper's bolt in µm, mm, cm, m and km and far from the origin; cameras
+//! from a 6 px target to one filling the image; f from 1 to 500 mm; points on the image
+//! border; near-duplicate pixels; nearly collinear, nearly planar and near-critical
+//! (SPEC §3.1) configurations; a vertex 30 px off with σ = 0.25 px claimed.
 //! Fixed seeds: every run sees the same numbers.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
