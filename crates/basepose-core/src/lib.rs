@@ -22,6 +22,7 @@ pub mod camera;
 pub mod config;
 pub mod crlb;
 pub mod error;
+pub mod fuse;
 pub mod gray;
 pub mod hexagon;
 pub mod interop;
@@ -29,6 +30,7 @@ pub mod kinematics;
 pub mod lines;
 pub mod locate;
 pub mod montecarlo;
+pub mod plan;
 pub mod pnp;
 pub mod pose;
 pub mod refine;
@@ -40,6 +42,7 @@ pub use base::{locate_base, out_of_plane, planar_correction, planar_pose, pose_f
 pub use camera::{Distortion, Intrinsics, Sensor};
 pub use crlb::{crlb, PrecisionSummary};
 pub use error::{Error, ErrorKind, Result};
+pub use fuse::{locate_base_multi, BaseEstimate, FuseOptions, FuseReport};
 pub use gray::{decode_image, read_image, GrayImage};
 pub use hexagon::{
     detect_hexagon, lines_estimator, match_vertices, DetectOptions, Detection, DetectionReport, LabelFit, Labelling,
@@ -47,6 +50,7 @@ pub use hexagon::{
 };
 pub use kinematics::{DhConvention, DhJoint, DhRow, FkOptions, JointKind, SerialChain};
 pub use lines::{solve_lines, CameraEstimate, LineMethod, LineOptions};
+pub use plan::{plan_views, PlanOptions, ViewPlan};
 pub use pnp::solve_pose_linear;
 pub use pose::Pose;
 pub use refine::{

@@ -139,6 +139,33 @@ impl Locator {
         self.finish(camera, base_from_camera, pixels, Some(detection), Some(labelling))
     }
 
+    /// The fused base pose of several views (pixels in model order, joints) taken while
+    /// the base stands still: [`crate::fuse::locate_base_multi`] with this locator's camera,
+    /// target, arm, hand-eye, σ and commanded pose. One view gives [`Locator::locate_pixels`]'s
+    /// pose and covariance.
+    pub fn locate_multi<PX, Q>(&self, observations: &[(PX, Q)]) -> Result<crate::fuse::BaseEstimate>
+    where
+        PX: AsRef<[Vector2<f64>]>,
+        Q: AsRef<[f64]>,
+    {
+        let options = crate::fuse::FuseOptions {
+            focal_mm: self.intrinsics.map(|i| i.focal_mm),
+            scale: self.intrinsics.map(|i| i.scale),
+            distortion: self.intrinsics.map(|i| i.distortion).unwrap_or_default(),
+            sigma_px: self.sigma_px,
+            commanded_ref_from_base: self.commanded_ref_from_base,
+            ..crate::fuse::FuseOptions::default()
+        };
+        crate::fuse::locate_base_multi(
+            &self.target_points,
+            observations,
+            &self.sensor,
+            &self.chain,
+            &self.hand_from_camera,
+            &options,
+        )
+    }
+
     fn finish(
         &self,
         camera: CameraEstimate,

@@ -93,7 +93,7 @@ pub enum RobustLoss {
 impl RobustLoss {
     /// `(ρ(s), ρ'(s))` for a squared residual `s`.
     #[inline]
-    fn rho(&self, s: f64) -> (f64, f64) {
+    pub(crate) fn rho(&self, s: f64) -> (f64, f64) {
         match *self {
             RobustLoss::None => (s, 1.0),
             RobustLoss::Huber { scale_px: c } => {
@@ -144,7 +144,7 @@ impl Default for LmOptions {
 }
 
 impl LmOptions {
-    fn validate(&self) -> Result<()> {
+    pub(crate) fn validate(&self) -> Result<()> {
         if self.max_iterations == 0 {
             return Err(Error::InvalidValue {
                 argument: "lm.max_iterations",
@@ -578,13 +578,17 @@ impl Problem<'_> {
 
 /// The outcome of one LM run.
 #[derive(Debug, Clone, Copy)]
-struct LmCore {
-    iterations: usize,
-    initial_cost: f64,
-    final_cost: f64,
-    stop: StopReason,
+pub(crate) struct LmCore {
+    /// Iterations taken.
+    pub(crate) iterations: usize,
+    /// Cost at the start.
+    pub(crate) initial_cost: f64,
+    /// Cost at the end.
+    pub(crate) final_cost: f64,
+    /// Why it stopped.
+    pub(crate) stop: StopReason,
     /// The run was stopped on its way into the basin of an already converged minimum.
-    merged: bool,
+    pub(crate) merged: bool,
 }
 
 /// Iterations a start runs before it may be merged into a known minimum.
@@ -622,6 +626,65 @@ fn heading_to<const P: usize>(
     true
 }
 
+/// A least-squares problem on `P` parameters for [`lm_minimise`], the one
+/// Levenberg-Marquardt loop of the crate: the single-camera refinement here and the fused
+/// multi-view base pose ([`crate::fuse`]) implement it. States live on a manifold (poses);
+/// `apply` is the chart's retraction.
+pub(crate) trait LeastSquares<const P: usize> {
+    /// A point of the parameter space.
+    type State: Copy;
+    /// The cost `½ Σ ρ(‖r‖²)`; `None` when the state cannot be evaluated (a point behind
+    /// a camera).
+    fn cost(&self, x: &Self::State) -> Option<f64>;
+    /// The weighted normal matrix `JᵀWJ`, the gradient `JᵀWr` and the cost at `x`.
+    #[allow(clippy::type_complexity)]
+    fn linearise(&self, x: &Self::State) -> Option<(SMatrix<f64, P, P>, SVector<f64, P>, f64)>;
+    /// `x` moved by the step `delta`; `None` when the step leaves the valid domain.
+    fn apply(&self, x: &Self::State, delta: &SVector<f64, P>) -> Option<Self::State>;
+    /// `|x_k| + 1` per coordinate: the scale of the step test.
+    fn magnitude(&self, x: &Self::State) -> SVector<f64, P>;
+    /// The cost below which the data are exact to double precision.
+    fn zero_cost(&self) -> f64;
+    /// Whether the run at `x` (cost `cost`) heads into an already known minimum and may
+    /// stop there (the multi-start's dedupe); never by default.
+    fn heads_to_known(&self, _x: &Self::State, _cost: f64) -> bool {
+        false
+    }
+}
+
+/// The camera refinement as a [`LeastSquares`] problem in the object-centred chart.
+struct CameraLsq<'a, 'p, const P: usize> {
+    prob: &'a Problem<'p>,
+    chart: Chart,
+    idx: &'a [usize; P],
+    known: &'a [(State, f64)],
+}
+
+impl<const P: usize> LeastSquares<P> for CameraLsq<'_, '_, P> {
+    type State = State;
+    fn cost(&self, x: &State) -> Option<f64> {
+        self.prob.cost(x)
+    }
+    fn linearise(&self, x: &State) -> Option<(SMatrix<f64, P, P>, SVector<f64, P>, f64)> {
+        self.prob.linearise(x, &self.chart, self.idx)
+    }
+    fn apply(&self, x: &State, delta: &SVector<f64, P>) -> Option<State> {
+        self.chart.apply(x, self.idx, delta)
+    }
+    fn magnitude(&self, x: &State) -> SVector<f64, P> {
+        SVector::<f64, P>::from_fn(|c, _| self.chart.value(x, self.idx[c]).abs() + 1.0)
+    }
+    fn zero_cost(&self) -> f64 {
+        // A cost of 1e-30 px² per point is exact data to double precision.
+        1e-30 * self.prob.points.len() as f64
+    }
+    fn heads_to_known(&self, x: &State, cost: f64) -> bool {
+        self.known
+            .iter()
+            .any(|(k, kc)| heading_to(self.prob, &self.chart, self.idx, x, cost, k, *kc))
+    }
+}
+
 fn levenberg_marquardt<const P: usize>(
     prob: &Problem,
     idx: &[usize; P],
@@ -636,7 +699,27 @@ fn levenberg_marquardt<const P: usize>(
         focal_free: idx.contains(&0),
         distortion_free: idx.iter().any(|&k| k >= 8),
     };
-    let Some((mut a, mut g, mut cost)) = prob.linearise(&x0, &chart, idx) else {
+    lm_minimise(
+        &CameraLsq {
+            prob,
+            chart,
+            idx,
+            known,
+        },
+        x0,
+        opts,
+    )
+}
+
+/// Levenberg-Marquardt (Marquardt 1963, Nielsen's damping update) on any
+/// [`LeastSquares`] problem of fixed size `P`: damped normal equations
+/// `(A + λ diag(A)) δ = −g` by Cholesky, a step kept only when the cost falls.
+pub(crate) fn lm_minimise<const P: usize, M: LeastSquares<P>>(
+    model: &M,
+    x0: M::State,
+    opts: &LmOptions,
+) -> Result<(M::State, LmCore)> {
+    let Some((mut a, mut g, mut cost)) = model.linearise(&x0) else {
         return Err(Error::Degenerate {
             what: "Levenberg-Marquardt",
             reason: "the start cannot be projected".into(),
@@ -648,21 +731,16 @@ fn levenberg_marquardt<const P: usize>(
     let mut nu = 2.0;
     let mut stop = StopReason::MaxIterations;
     let mut iterations = 0;
-    // A cost of 1e-30 px² per point is exact data to double precision.
-    let zero_cost = 1e-30 * prob.points.len() as f64;
+    let zero_cost = model.zero_cost();
     let mut merged = false;
-    // The chart coordinates of x, for the step test.
-    let mut xv = SVector::<f64, P>::from_fn(|c, _| chart.value(&x, idx[c]).abs() + 1.0);
+    // The coordinate magnitudes of x, for the step test.
+    let mut xv = model.magnitude(&x);
     'outer: while iterations < opts.max_iterations {
         if cost <= zero_cost {
             stop = StopReason::CostConverged;
             break;
         }
-        if iterations >= MERGE_AFTER_ITERATIONS
-            && known
-                .iter()
-                .any(|(k, kc)| heading_to(prob, &chart, idx, &x, cost, k, *kc))
-        {
+        if iterations >= MERGE_AFTER_ITERATIONS && model.heads_to_known(&x, cost) {
             merged = true;
             stop = StopReason::CostConverged;
             break;
@@ -702,17 +780,17 @@ fn levenberg_marquardt<const P: usize>(
             let delta = -ch.solve(&g);
             let small = (0..P).all(|k| delta[k].abs() <= opts.step_tolerance * xv[k]);
             // The cost alone decides; the Jacobian is only built for an accepted step.
-            let cand = chart
-                .apply(&x, idx, &delta)
-                .filter(|c| prob.cost(c).is_some_and(|new_cost| new_cost < cost));
-            let lin = cand.as_ref().and_then(|c| prob.linearise(c, &chart, idx));
+            let cand = model
+                .apply(&x, &delta)
+                .filter(|c| model.cost(c).is_some_and(|new_cost| new_cost < cost));
+            let lin = cand.as_ref().and_then(|c| model.linearise(c));
             match (cand, lin) {
                 (Some(c), Some((a2, g2, new_cost))) if new_cost < cost => {
                     let predicted = 0.5 * (lambda * delta.component_mul(&diag).dot(&delta) - delta.dot(&g));
                     let rho = (cost - new_cost) / predicted.max(f64::MIN_POSITIVE);
                     let old = cost;
                     x = c;
-                    xv = SVector::<f64, P>::from_fn(|c, _| chart.value(&x, idx[c]).abs() + 1.0);
+                    xv = model.magnitude(&x);
                     a = a2;
                     g = g2;
                     cost = new_cost;
