@@ -50,6 +50,27 @@ pub struct Config {
     pub base: Option<BaseConfig>,
     /// Pixel noise.
     pub noise: Option<NoiseConfig>,
+    /// View planning (`basepose plan`).
+    pub plan: Option<PlanConfig>,
+}
+
+/// `[plan]`: options of the view planner ([`crate::plan::plan_views`]); every field is
+/// optional.
+#[derive(Debug, Clone, Copy, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanConfig {
+    /// Number of views to plan (default 1).
+    pub k: Option<usize>,
+    /// Every target point at least this far inside the image, px (default 10).
+    pub margin_px: Option<f64>,
+    /// The length (metres) weighting the yaw variance (default: base-to-target distance).
+    pub yaw_length: Option<f64>,
+    /// Predict for f and S estimated from the images instead of known (default false).
+    pub estimate_intrinsics: Option<bool>,
+    /// Random configurations sampled within the joint limits (default 20000).
+    pub samples: Option<usize>,
+    /// Seed of the sampling (default 1).
+    pub seed: Option<u64>,
 }
 
 /// `[arm]`: a serial chain from a URDF (or a built-in example) between two links.
@@ -405,6 +426,50 @@ impl Config {
             floor_height: floor,
             detect: crate::hexagon::DetectOptions::default(),
         })
+    }
+
+    /// The view-planning options of `[plan]`, with the camera's (nominal) intrinsics and
+    /// `noise.sigma_px` (default 0.25 px); `file` names the config in errors.
+    pub fn plan_options(&self, file: &Path) -> Result<crate::plan::PlanOptions> {
+        let intr = self
+            .known_intrinsics()
+            .usage(format!("config {}: [camera]", file.display()))?
+            .ok_or_else(|| {
+                cfg_error(format!(
+                    "config {}: [camera]: planning needs camera.focal_mm (or K), the nominal focal length",
+                    file.display()
+                ))
+            })?;
+        let p = self.plan.unwrap_or_default();
+        let d = crate::plan::PlanOptions::default();
+        let o = crate::plan::PlanOptions {
+            focal_mm: intr.focal_mm,
+            scale: intr.scale,
+            distortion: intr.distortion,
+            sigma_px: self.noise.map_or(d.sigma_px, |n| n.sigma_px),
+            k: p.k.unwrap_or(d.k),
+            margin_px: p.margin_px.unwrap_or(d.margin_px),
+            yaw_length: p.yaw_length.or(d.yaw_length),
+            estimate_intrinsics: p.estimate_intrinsics.unwrap_or(d.estimate_intrinsics),
+            samples: p.samples.unwrap_or(d.samples),
+            seed: p.seed.unwrap_or(d.seed),
+            ..d
+        };
+        if o.k == 0 {
+            return Err(cfg_error(format!("config {}: plan.k: must be >= 1", file.display())));
+        }
+        for (name, v) in [
+            ("plan.margin_px", o.margin_px),
+            ("plan.yaw_length", o.yaw_length.unwrap_or(0.0)),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(cfg_error(format!(
+                    "config {}: {name} = {v}: must be finite and >= 0",
+                    file.display()
+                )));
+            }
+        }
+        Ok(o)
     }
 
     /// The solver options.

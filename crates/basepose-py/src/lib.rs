@@ -5,12 +5,14 @@
 mod camera;
 mod convert;
 mod errors;
+mod fuse;
 mod image;
 mod interop;
 mod kinematics;
 mod lines;
 mod locate;
 mod parallel;
+mod plan;
 mod refine;
 mod rotation;
 
@@ -24,6 +26,8 @@ fn _basepose(m: &Bound<'_, PyModule>) -> PyResult<()> {
     camera::register(m)?;
     lines::register(m)?;
     locate::register(m)?;
+    fuse::register(m)?;
+    plan::register(m)?;
     refine::register(m)?;
     image::register(m)?;
     interop::register(m)?;

@@ -250,3 +250,93 @@ class Locator:
     def dof(self) -> int: ...
     def locate(self, image: npt.NDArray[np.uint8], joints: _ArrayLike) -> Location: ...
     def locate_pixels(self, pixels: _ArrayLike, joints: _ArrayLike) -> Location: ...
+
+@final
+class BaseEstimate:
+    """The fused base pose of several views taken while the base stands still."""
+
+    @property
+    def base_pose(self) -> _FloatArray: ...
+    @property
+    def covariance(self) -> _FloatArray: ...
+    @property
+    def covariance_parts(self) -> Dict[str, _FloatArray]: ...
+    @property
+    def focal_mm(self) -> float: ...
+    @property
+    def scale(self) -> float: ...
+    @property
+    def planar(self) -> Tuple[float, float, float]: ...
+    @property
+    def planar_std(self) -> Tuple[float, float, float]: ...
+    @property
+    def planar_covariance(self) -> _FloatArray: ...
+    @property
+    def correction(self) -> Optional[Tuple[float, float, float]]: ...
+    @property
+    def camera_estimates(self) -> List[CameraEstimate]: ...
+    @property
+    def camera_poses(self) -> List[_FloatArray]: ...
+    @property
+    def view_rms_px(self) -> List[float]: ...
+    @property
+    def rms_px(self) -> float: ...
+    @property
+    def sigma_px(self) -> float: ...
+    @property
+    def iterations(self) -> int: ...
+
+def locate_base_multi(
+    object_points: _ArrayLike,
+    observations: Sequence[Tuple[_ArrayLike, _ArrayLike]],
+    sensor: Sensor,
+    chain: SerialChain,
+    hand_to_camera: _ArrayLike,
+    *,
+    focal_mm: Optional[float] = None,
+    scale: Optional[float] = None,
+    sigma_px: Optional[float] = None,
+    joint_sigma: Optional[Union[float, _ArrayLike]] = None,
+    hand_eye_covariance: Optional[_ArrayLike] = None,
+    distortion: Optional[_ArrayLike] = None,
+    commanded: Optional[_ArrayLike] = None,
+) -> BaseEstimate: ...
+
+@final
+class ViewPlan:
+    """The planned arm configurations and the predicted (x, y, yaw) std."""
+
+    @property
+    def joints(self) -> _FloatArray: ...
+    @property
+    def predicted_std(self) -> Tuple[float, float, float]: ...
+    @property
+    def predicted_covariance(self) -> _FloatArray: ...
+    @property
+    def current_std(self) -> Optional[Tuple[float, float, float]]: ...
+    @property
+    def objective(self) -> float: ...
+    @property
+    def current_objective(self) -> Optional[float]: ...
+    @property
+    def yaw_length(self) -> float: ...
+
+def plan_views(
+    object_points: _ArrayLike,
+    sensor: Sensor,
+    chain: SerialChain,
+    hand_to_camera: _ArrayLike,
+    ref_from_base: _ArrayLike,
+    joints_now: _ArrayLike,
+    *,
+    focal_mm: float,
+    scale: float,
+    sigma_px: float,
+    k: int = 1,
+    margin_px: float = 10.0,
+    yaw_length: Optional[float] = None,
+    estimate_intrinsics: bool = False,
+    samples: int = 20000,
+    seed: int = 1,
+    distortion: Optional[_ArrayLike] = None,
+) -> ViewPlan: ...

@@ -1,0 +1,234 @@
+//! Bindings of `basepose_core::fuse`: the fused base pose of several views taken while
+//! the base stands still (`locate_base_multi`, `BaseEstimate`).
+
+use basepose_core::fuse::{self, BaseEstimate, FuseOptions};
+use nalgebra::{SMatrix, Vector2};
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyAnyMethods;
+
+use crate::camera::{distortion_arg, PyCameraEstimate, PySensor};
+use crate::convert::{finite, matrix, points2, points3, pose as pose_arg, to_array, vector};
+use crate::errors::{invalid, IntoPy};
+use crate::kinematics::PySerialChain;
+
+/// Reads `observations`: a sequence of `(pixels (N, 2), joints (dof,))`.
+fn observations_arg(obj: &Bound<'_, PyAny>) -> PyResult<Vec<(Vec<Vector2<f64>>, Vec<f64>)>> {
+    let mut out = Vec::new();
+    for (i, item) in obj
+        .try_iter()
+        .map_err(|_| invalid("observations", "expected a sequence of (pixels, joints) pairs"))?
+        .enumerate()
+    {
+        let item = item?;
+        let pair: (Bound<'_, PyAny>, Bound<'_, PyAny>) = item
+            .extract()
+            .map_err(|_| invalid("observations", format!("view {i}: expected a (pixels, joints) pair")))?;
+        let px = points2(&pair.0, &format!("observations[{i}] pixels"))?;
+        let q = vector(&pair.1, &format!("observations[{i}] joints"), None)?;
+        out.push((px, q));
+    }
+    Ok(out)
+}
+
+/// `joint_sigma`: None, one float for every joint, or one per joint.
+fn joint_sigma_arg(obj: Option<&Bound<'_, PyAny>>, dof: usize) -> PyResult<Option<Vec<f64>>> {
+    let Some(obj) = obj.filter(|o| !o.is_none()) else {
+        return Ok(None);
+    };
+    if let Ok(v) = obj.extract::<f64>() {
+        finite(&[("joint_sigma", v)])?;
+        return Ok(Some(vec![v; dof]));
+    }
+    Ok(Some(vector(obj, "joint_sigma", Some(dof))?))
+}
+
+/// The base pose from several views taken while the base stands still: one
+/// ref_from_base (and, unless `focal_mm`/`scale` are given, one f and S shared by the
+/// views) minimising every reprojection error through the arm's forward kinematics and
+/// `hand_to_camera`. `observations`: list of `(pixels (N, 2), joints (dof,))`, pixels in
+/// the order of `object_points`; one view gives the single-view result. The covariance
+/// carries the pixel noise (`sigma_px`, default estimated from the residual), joint
+/// encoder noise `joint_sigma` (float or (dof,)) and the 6x6 `hand_eye_covariance`
+/// (order dphi, du: hand_from_camera = (exp([dphi]x) R, t + du) in the hand frame).
+/// `commanded`: the commanded base pose (4x4) for `.correction`. Lengths in metres with a
+/// URDF chain.
+#[pyfunction]
+#[pyo3(signature = (object_points, observations, sensor, chain, hand_to_camera, *, focal_mm=None, scale=None,
+    sigma_px=None, joint_sigma=None, hand_eye_covariance=None, distortion=None, commanded=None))]
+#[allow(clippy::too_many_arguments)]
+fn locate_base_multi(
+    py: Python<'_>,
+    object_points: &Bound<'_, PyAny>,
+    observations: &Bound<'_, PyAny>,
+    sensor: &PySensor,
+    chain: &PySerialChain,
+    hand_to_camera: &Bound<'_, PyAny>,
+    focal_mm: Option<f64>,
+    scale: Option<f64>,
+    sigma_px: Option<f64>,
+    joint_sigma: Option<&Bound<'_, PyAny>>,
+    hand_eye_covariance: Option<&Bound<'_, PyAny>>,
+    distortion: Option<&Bound<'_, PyAny>>,
+    commanded: Option<&Bound<'_, PyAny>>,
+) -> PyResult<PyBaseEstimate> {
+    let pts = points3(object_points, "object_points")?;
+    let obs = observations_arg(observations)?;
+    let hand_from_camera = pose_arg(hand_to_camera, "hand_to_camera")?;
+    for (name, v) in [("focal_mm", focal_mm), ("scale", scale), ("sigma_px", sigma_px)] {
+        if let Some(v) = v {
+            finite(&[(name, v)])?;
+        }
+    }
+    let hand_eye_covariance = match hand_eye_covariance.filter(|o| !o.is_none()) {
+        Some(h) => {
+            let (_, v) = matrix(h, "hand_eye_covariance", Some(6), 6)?;
+            Some(SMatrix::<f64, 6, 6>::from_row_slice(&v))
+        }
+        None => None,
+    };
+    let commanded = match commanded.filter(|o| !o.is_none()) {
+        Some(c) => Some(pose_arg(c, "commanded")?),
+        None => None,
+    };
+    let options = FuseOptions {
+        focal_mm,
+        scale,
+        distortion: distortion_arg(distortion)?,
+        sigma_px,
+        joint_sigma: joint_sigma_arg(joint_sigma, chain.inner.dof())?,
+        hand_eye_covariance,
+        commanded_ref_from_base: commanded,
+        ..FuseOptions::default()
+    };
+    let s = sensor.inner;
+    let c = &chain.inner;
+    let est = py
+        .detach(|| fuse::locate_base_multi(&pts, &obs, &s, c, &hand_from_camera, &options))
+        .py_err()?;
+    Ok(PyBaseEstimate { inner: est, sensor: s })
+}
+
+fn mat6<'py>(py: Python<'py>, m: &SMatrix<f64, 6, 6>) -> Bound<'py, PyArray2<f64>> {
+    Array2::from_shape_fn((6, 6), |(i, j)| m[(i, j)]).into_pyarray(py)
+}
+
+/// The fused base pose of `locate_base_multi`.
+#[pyclass(name = "BaseEstimate", module = "basepose", frozen)]
+#[derive(Debug)]
+pub struct PyBaseEstimate {
+    inner: BaseEstimate,
+    sensor: basepose_core::Sensor,
+}
+
+#[pymethods]
+impl PyBaseEstimate {
+    /// ref_from_base (4x4).
+    #[getter]
+    fn base_pose<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        to_array(py, &self.inner.ref_from_base.to_matrix())
+    }
+    /// Total covariance (6x6) of (dtheta, t) of the base (left rotation increment, then
+    /// translation).
+    #[getter]
+    fn covariance<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        mat6(py, &self.inner.covariance)
+    }
+    /// The pixel-noise, joint-noise and hand-eye parts of `covariance`: dict of 6x6.
+    #[getter]
+    fn covariance_parts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+        let d = pyo3::types::PyDict::new(py);
+        d.set_item("pixels", mat6(py, &self.inner.covariance_pixels))?;
+        d.set_item("joints", mat6(py, &self.inner.covariance_joints))?;
+        d.set_item("hand_eye", mat6(py, &self.inner.covariance_hand_eye))?;
+        Ok(d)
+    }
+    /// The shared focal length (mm).
+    #[getter]
+    fn focal_mm(&self) -> f64 {
+        self.inner.intrinsics.focal_mm
+    }
+    /// The shared scale factor S.
+    #[getter]
+    fn scale(&self) -> f64 {
+        self.inner.intrinsics.scale
+    }
+    /// The planar base pose (x, y, yaw).
+    #[getter]
+    fn planar(&self) -> (f64, f64, f64) {
+        self.inner.planar
+    }
+    /// Standard deviations of (x, y, yaw).
+    #[getter]
+    fn planar_std(&self) -> (f64, f64, f64) {
+        self.inner.planar_std
+    }
+    /// Covariance (3x3) of (x, y, yaw).
+    #[getter]
+    fn planar_covariance<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        to_array(py, &self.inner.planar_covariance)
+    }
+    /// The planar correction (dx, dy, dyaw) against `commanded`, or None.
+    #[getter]
+    fn correction(&self) -> Option<(f64, f64, f64)> {
+        self.inner.correction
+    }
+    /// Every view's own single-view camera estimate.
+    #[getter]
+    fn camera_estimates(&self) -> Vec<PyCameraEstimate> {
+        self.inner
+            .camera_estimates
+            .iter()
+            .map(|e| PyCameraEstimate {
+                inner: e.clone(),
+                sensor: self.sensor,
+            })
+            .collect()
+    }
+    /// Every view's camera pose (4x4 ref_from_camera) under the fused base.
+    #[getter]
+    fn camera_poses<'py>(&self, py: Python<'py>) -> Vec<Bound<'py, PyArray2<f64>>> {
+        self.inner
+            .ref_from_cameras
+            .iter()
+            .map(|c| to_array(py, &c.to_matrix()))
+            .collect()
+    }
+    /// Every view's RMS reprojection distance (px) under the fused solution.
+    #[getter]
+    fn view_rms_px(&self) -> Vec<f64> {
+        self.inner.view_rms_px.clone()
+    }
+    /// RMS reprojection distance over all views (px).
+    #[getter]
+    fn rms_px(&self) -> f64 {
+        self.inner.rms_px
+    }
+    /// The pixel sigma behind the covariance (given or estimated).
+    #[getter]
+    fn sigma_px(&self) -> f64 {
+        self.inner.sigma_px_used
+    }
+    /// Levenberg-Marquardt iterations of the winning start.
+    #[getter]
+    fn iterations(&self) -> usize {
+        self.inner.report.iterations
+    }
+    fn __repr__(&self) -> String {
+        let (x, y, yaw) = self.inner.planar;
+        let (sx, sy, syaw) = self.inner.planar_std;
+        format!(
+            "BaseEstimate(x={x:.6}±{sx:.2e}, y={y:.6}±{sy:.2e}, yaw={yaw:.6}±{syaw:.2e}, views={}, rms_px={:.3})",
+            self.inner.camera_estimates.len(),
+            self.inner.rms_px
+        )
+    }
+}
+
+/// Registers the function and class on the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(locate_base_multi, m)?)?;
+    m.add_class::<PyBaseEstimate>()?;
+    Ok(())
+}
