@@ -9,6 +9,7 @@ mod draw;
 mod fail;
 mod output;
 mod pixels;
+mod plan;
 mod plot;
 mod sweep;
 
@@ -158,6 +159,20 @@ enum Command {
         #[arg(long, value_enum, default_value = "human")]
         format: Format,
     },
+    /// The arm configurations that give the most precise base pose (Cramér-Rao of the
+    /// fused estimate), and the predicted std of x, y, yaw against the current view.
+    ///
+    /// Needs [camera] with focal_mm (or K), [target], [arm] with joints (the current
+    /// view), [base].commanded (where the base stands); optional [noise].sigma_px and
+    /// [plan] (k, margin_px, yaw_length, estimate_intrinsics, samples, seed).
+    Plan {
+        /// Config file (TOML, or JSON by extension).
+        #[arg(long)]
+        config: PathBuf,
+        /// Output format.
+        #[arg(long, value_enum, default_value = "human")]
+        format: Format,
+    },
     /// Forward kinematics of a URDF chain.
     Fk {
         /// URDF file.
@@ -227,6 +242,7 @@ fn run(cli: Cli) -> Result<(), Fail> {
             out,
             format,
         } => batch::run(&config, &images, &joints, &out, format, units),
+        Command::Plan { config, format } => plan::run(&config, format, units),
         Command::Fk {
             urdf,
             base,

@@ -648,3 +648,44 @@ fn units_option_scales_printed_lengths() {
     ]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn plan_example_json_improves_on_the_current_view() {
+    let cfg = std::fs::read_to_string(root().join("examples/youbot_paper.toml")).expect("example");
+    // A smaller search keeps the debug-build test quick; the plan is still deterministic.
+    let small = tmp(
+        "plan.toml",
+        &format!("{cfg}\n[plan]\nk = 1\nsamples = 3000\nestimate_intrinsics = true\n"),
+    );
+    let small = small.to_str().unwrap();
+    let out = basepose(&["plan", "--config", small, "--format", "json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON document");
+    assert_eq!(v["k"], 1);
+    let joints = v["joints"].as_array().unwrap();
+    assert_eq!(joints.len(), 1);
+    assert_eq!(joints[0].as_array().unwrap().len(), 5);
+    let std = |key: &str| -> Vec<f64> { v[key].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect() };
+    let (p, c) = (std("predicted_std"), std("current_std"));
+    // f and S estimated: the paper's unrolled view is near-critical, the plan is not.
+    assert!(p[0].hypot(p[1]) < 0.5 * c[0].hypot(c[1]), "{p:?} vs {c:?}");
+    assert_eq!(v["estimate_intrinsics"], true);
+    let again = basepose(&["plan", "--config", small, "--format", "json"]);
+    assert_eq!(out.stdout, again.stdout, "deterministic");
+    let human = basepose(&["plan", "--config", small]);
+    let text = String::from_utf8_lossy(&human.stdout);
+    assert!(text.contains("predicted") && text.contains("current view"), "{text}");
+    // No commanded base: a config error (exit 2) that names the field.
+    let no_base = tmp("plan_nobase.toml", &cfg.replace("commanded = ", "# commanded = "));
+    let out = basepose(&["plan", "--config", no_base.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("[base].commanded"));
+    // A margin no view can keep: a processing failure (exit 1) that says why.
+    let tight = tmp(
+        "plan_tight.toml",
+        &format!("{cfg}\n[plan]\nmargin_px = 300\nsamples = 100\n"),
+    );
+    let out = basepose(&["plan", "--config", tight.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("outside the image margin"));
+}
