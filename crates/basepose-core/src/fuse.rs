@@ -19,7 +19,7 @@
 //! parameter count; this module implements its `LeastSquares` trait), started from every
 //! view's single-view estimate ([`crate::refine::estimate_camera`] composed with the
 //! kinematics as in [`crate::locate`]); the lowest final cost wins. With one view the
-//! single-view estimate is already the minimum, so the result is the [`crate::Locator`]'s.
+//! single-view estimate is already the minimum, so the result is the [`crate::locate::Locator`]'s.
 //!
 //! # Covariance (the sandwich form)
 //! The estimate is the *unweighted* least-squares solution, so its first-order error is
@@ -464,7 +464,7 @@ where
 /// The base pose from several views taken while the base stands still, with f and S
 /// shared (estimated when not given) and the covariance of pixel noise, joint noise and
 /// hand-eye uncertainty (module doc). `observations` are `(pixels in target order,
-/// joints)`; one view is allowed (the single-view [`crate::Locator`] result). Lengths:
+/// joints)`; one view is allowed (the single-view [`crate::locate::Locator`] result). Lengths:
 /// target points, `hand_from_camera` and the chain share one unit.
 ///
 /// # Errors
