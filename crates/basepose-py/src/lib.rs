@@ -6,12 +6,14 @@ mod camera;
 mod choice;
 mod convert;
 mod errors;
+mod fuse;
 mod image;
 mod interop;
 mod kinematics;
 mod lines;
 mod locate;
 mod parallel;
+mod plan;
 mod refine;
 mod rotation;
 
@@ -25,6 +27,8 @@ fn _basepose(m: &Bound<'_, PyModule>) -> PyResult<()> {
     camera::register(m)?;
     lines::register(m)?;
     locate::register(m)?;
+    fuse::register(m)?;
+    plan::register(m)?;
     refine::register(m)?;
     image::register(m)?;
     interop::register(m)?;
