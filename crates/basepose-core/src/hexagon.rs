@@ -364,8 +364,14 @@ fn clip_roi(image: &GrayImage, roi: Option<Roi>) -> Result<Rect> {
 fn otsu_threshold(image: &GrayImage, roi: &Rect) -> Option<u8> {
     let mut hist = [0u64; 256];
     let w = image.width as usize;
-    // Every other row is plenty for a threshold and halves the cost.
-    let step = if roi.height >= 64 { 2 } else { 1 };
+    // Every fourth row (≥ 32 rows sampled) is plenty for a threshold and quarters the cost.
+    let step = if roi.height >= 128 {
+        4
+    } else if roi.height >= 64 {
+        2
+    } else {
+        1
+    };
     for r in (roi.y0..roi.y0 + roi.height).step_by(step) {
         let row = &image.data[r as usize * w + roi.x0 as usize..][..roi.width as usize];
         for &v in row {
@@ -929,12 +935,14 @@ fn refine_corners(
     if method == Subpixel::EdgeModel {
         let mut sigma = [0.7f64; 6];
         let mut levels: [Option<(f64, f64)>; 6] = [None; 6];
-        // Up to 96 lines across each side: the noise limit is then a few thousandths of a
-        // pixel, and the frame stays within the time budget. The band and the corner
-        // clearance depend on the blur; a second pass runs only when the fitted blur is far
-        // from the one assumed.
-        let max_lines = 96;
-        for _pass in 0..2 {
+        // Coarse to fine. The band and the corner clearance depend on the blur, which is
+        // not known yet: a first pass on a quarter of the lines (24) fits the blur, the
+        // levels and the line (to ~0.01 px) at a quarter of the cost; then up to 96 lines
+        // across each side (the noise limit is a few thousandths of a pixel) start from
+        // there and converge in a few steps. Another full pass runs only when the fitted
+        // blur is far from the one its band was chosen for.
+        for pass in 0..3 {
+            let max_lines = if pass == 0 { 24 } else { 96 };
             let assumed = sigma;
             let mut new_lines = lines;
             for i in 0..6 {
@@ -964,7 +972,7 @@ fn refine_corners(
             }
             lines = new_lines;
             corners = corners_of(&lines).ok_or_else(|| not_converged("parallel neighbouring sides"))?;
-            if sigma.iter().zip(&assumed).all(|(a, b)| (a - b).abs() < 0.25) {
+            if pass > 0 && sigma.iter().zip(&assumed).all(|(a, b)| (a - b).abs() < 0.25) {
                 break;
             }
         }
@@ -1073,6 +1081,44 @@ fn gradient_line(image: &GrayImage, pixels: &[(Vector2<f64>, f64)], line: &Line,
     ))
 }
 
+/// `exp(x)` for `x ≤ 0` (clamped at −700; [`smooth_step`] needs [−24.5, 0]), inline and branch-free:
+/// `x = k ln 2 + r` with |r| ≤ ln 2 / 2 (ln 2 split in two so that r is exact), the
+/// degree-11 Taylor polynomial of `exp(r)` (truncation < 1e-14 relative), times `2^k` from
+/// the exponent bits. Relative error < 2e-14, far below the 1e-7 of Φ's approximation;
+/// the libm call it replaces was a fifth of a detection's time.
+#[inline(always)]
+fn exp_neg(x: f64) -> f64 {
+    // fdlibm's split of ln 2, digit for digit.
+    #[allow(clippy::excessive_precision)]
+    const LN2_HI: f64 = 6.931_471_803_691_238_2e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+    // 1/n! for n = 10 … 0 (Horner from 1/11!).
+    const INV_FACT: [f64; 11] = [
+        1.0 / 3_628_800.0,
+        1.0 / 362_880.0,
+        1.0 / 40_320.0,
+        1.0 / 5_040.0,
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        0.5,
+        1.0,
+        1.0,
+    ];
+    let x = x.clamp(-700.0, 0.0);
+    // Nearest integer for x ≤ 0 by truncation (a cast; `round` is a libm call on SSE2).
+    let k = (x * std::f64::consts::LOG2_E - 0.5) as i64;
+    let kf = k as f64;
+    let r = (x - kf * LN2_HI) - kf * LN2_LO;
+    let mut p = 1.0 / 39_916_800.0;
+    for c in INV_FACT {
+        p = p * r + c;
+    }
+    // k ∈ [−1010, 0]: 2^k is a normal number.
+    p * f64::from_bits(((k + 1023) as u64) << 52)
+}
+
 /// (Φ(z), φ(z)) of the standard normal for z = y/σ, from one exponential: Abramowitz &
 /// Stegun 7.1.26 (|error of Φ| < 1e-7) writes erfc(x) = poly(t)·exp(−x²), and
 /// exp(−x²) with x = |z|/√2 is √(2π)·φ(z). Tails beyond 7σ are cut.
@@ -1085,7 +1131,7 @@ fn smooth_step(y: f64, inv_sigma: f64) -> (f64, f64) {
     if z > 7.0 {
         return (1.0, 0.0);
     }
-    let e = (-0.5 * z * z).exp();
+    let e = exp_neg(-0.5 * z * z);
     let t = 1.0 / (1.0 + 0.327_591_1 * std::f64::consts::FRAC_1_SQRT_2 * z.abs());
     let poly =
         t * (0.254_829_592 + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
@@ -1680,6 +1726,18 @@ mod tests {
                 assert!((dv - fv).abs() < 1e-4, "dF/dv {dv} vs {fv}");
             }
         }
+    }
+
+    #[test]
+    fn exp_neg_matches_std_exp() {
+        let mut worst = 0.0f64;
+        for i in 0..=30_000 {
+            let x = -30.0 * f64::from(i) / 30_000.0;
+            worst = worst.max((exp_neg(x) / x.exp() - 1.0).abs());
+        }
+        assert!(worst < 2e-14, "worst relative error {worst:e}");
+        assert_eq!(exp_neg(0.0), 1.0);
+        assert!(exp_neg(-1e6) >= 0.0 && exp_neg(-1e6) < 1e-300);
     }
 
     #[test]

@@ -276,41 +276,129 @@ impl Frame {
     }
 }
 
-/// A fixed transform of the hot path; one with an identity rotation (common: DH link
-/// lengths, URDF offsets without rpy) costs 9 multiplies instead of 36.
+/// A fixed transform of the hot path. Its rotation is often axis-aligned (DH link
+/// lengths, URDF offsets without rpy or with rpy in quarter turns, the `Rx(±π/2)` of a DH
+/// twist): then `acc · F` reorders and negates columns of `acc` (no multiply) and only
+/// the translation costs 9 multiplies, instead of 36 for a general rotation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Fixed {
     frame: Frame,
-    translation_only: bool,
+    /// Column j of the rotation is `sign_j · e_{index_j}` (a signed permutation).
+    permutation: Option<[(usize, f64); 3]>,
 }
+
+/// Entries within this of 0 or ±1 are taken as exact: `cos(π/2)` is 6.1e-17 in floating
+/// point, below the rounding of the product itself.
+const AXIS_ALIGNED_TOL: f64 = 1e-15;
 
 impl Fixed {
     const IDENTITY: Fixed = Fixed {
         frame: Frame::IDENTITY,
-        translation_only: true,
+        permutation: Some([(0, 1.0), (1, 1.0), (2, 1.0)]),
     };
 
     fn from_pose(p: &Pose) -> Self {
         let frame = Frame::from_pose(p);
-        Fixed {
-            frame,
-            translation_only: frame.r == Frame::IDENTITY.r,
+        let column = |c: &[f64; 3]| -> Option<(usize, f64)> {
+            let k = (0..3).find(|&k| (c[k].abs() - 1.0).abs() <= AXIS_ALIGNED_TOL)?;
+            let others_zero = (0..3).filter(|&j| j != k).all(|j| c[j].abs() <= AXIS_ALIGNED_TOL);
+            others_zero.then(|| (k, c[k].signum()))
+        };
+        let permutation = match (column(&frame.r[0]), column(&frame.r[1]), column(&frame.r[2])) {
+            (Some(a), Some(b), Some(c)) if a.0 != b.0 && b.0 != c.0 && a.0 != c.0 => Some([a, b, c]),
+            _ => None,
+        };
+        let mut frame = frame;
+        if let Some(perm) = permutation {
+            // Snap to the exact signed permutation that the hot path applies.
+            for (col, (k, sign)) in frame.r.iter_mut().zip(perm) {
+                *col = [0.0; 3];
+                col[k] = sign;
+            }
         }
+        Fixed { frame, permutation }
     }
 
     /// `acc · self`.
     #[inline(always)]
     fn after(&self, acc: &Frame) -> Frame {
-        if self.translation_only {
-            let t = acc.rotate(&self.frame.t);
-            Frame {
-                r: acc.r,
-                t: [t[0] + acc.t[0], t[1] + acc.t[1], t[2] + acc.t[2]],
+        let t = acc.rotate(&self.frame.t);
+        let t = [t[0] + acc.t[0], t[1] + acc.t[1], t[2] + acc.t[2]];
+        match self.permutation {
+            Some([(0, a), (1, b), (2, c)]) if a > 0.0 && b > 0.0 && c > 0.0 => Frame { r: acc.r, t },
+            Some(perm) => {
+                let col = |(k, sign): (usize, f64)| {
+                    let c = acc.r[k];
+                    [sign * c[0], sign * c[1], sign * c[2]]
+                };
+                Frame {
+                    r: [col(perm[0]), col(perm[1]), col(perm[2])],
+                    t,
+                }
             }
-        } else {
-            acc.mul(&self.frame)
+            None => Frame {
+                r: [
+                    acc.rotate(&self.frame.r[0]),
+                    acc.rotate(&self.frame.r[1]),
+                    acc.rotate(&self.frame.r[2]),
+                ],
+                t,
+            },
         }
     }
+}
+
+/// `(sin x, cos x)`, branch-free for |x| ≤ 1e5 (libm's `sincos` beyond): the reduction
+/// `x = k·π/2 + r` in two parts of π/2 (Cody–Waite, as musl's medium path), musl's
+/// `__sin`/`__cos` kernel polynomials on |r| ≤ π/4, and the quadrant by swapping and sign
+/// flips instead of a branch (random joint angles make a quadrant branch unpredictable).
+/// Error ≤ ~2 ulp of 1 (checked against libm in the tests).
+#[inline(always)]
+// musl's constants, digit for digit (so that they can be checked against the source).
+#[allow(clippy::excessive_precision)]
+fn sincos(x: f64) -> (f64, f64) {
+    if !(x.abs() <= 1e5) {
+        return libm::sincos(x);
+    }
+    const PIO2_1: f64 = 1.570_796_326_734_125_614_17; // first 33 bits of π/2
+    const PIO2_1T: f64 = 6.077_100_506_506_192_249_32e-11; // π/2 − PIO2_1
+    const S: [f64; 6] = [
+        -1.666_666_666_666_663_243_48e-1,
+        8.333_333_333_322_489_461_24e-3,
+        -1.984_126_982_985_794_931_34e-4,
+        2.755_731_370_707_006_767_89e-6,
+        -2.505_076_025_340_686_341_95e-8,
+        1.589_690_995_211_550_102_21e-10,
+    ];
+    const C: [f64; 6] = [
+        4.166_666_666_666_660_190_37e-2,
+        -1.388_888_888_887_410_957_49e-3,
+        2.480_158_728_947_672_941_78e-5,
+        -2.755_731_435_139_066_330_35e-7,
+        2.087_572_321_298_174_827_90e-9,
+        -1.135_964_755_778_819_482_65e-11,
+    ];
+    // Nearest integer by adding and removing 1.5·2^52 (no libm `round` call on SSE2).
+    const SHIFT: f64 = 6_755_399_441_055_744.0;
+    let kf = (x * std::f64::consts::FRAC_2_PI + SHIFT) - SHIFT;
+    let r = (x - kf * PIO2_1) - kf * PIO2_1T;
+    let z = r * r;
+    let w = z * z;
+    let sin_poly = S[1] + z * (S[2] + z * S[3]) + z * w * (S[4] + z * S[5]);
+    let sin = r + z * r * (S[0] + z * sin_poly);
+    let cos_poly = z * (C[0] + z * (C[1] + z * C[2])) + w * w * (C[3] + z * (C[4] + z * C[5]));
+    let hz = 0.5 * z;
+    let one_minus = 1.0 - hz;
+    let cos = one_minus + (((1.0 - one_minus) - hz) + z * cos_poly);
+    let k = kf as i64;
+    let (s, c) = if k & 1 == 0 { (sin, cos) } else { (cos, sin) };
+    // Quadrant q: sin is negative for q = 2, 3; cos for q = 1, 2.
+    let s_sign = ((k as u64 >> 1) & 1) << 63;
+    let c_sign = (((k as u64).wrapping_add(1) >> 1) & 1) << 63;
+    (
+        f64::from_bits(s.to_bits() ^ s_sign),
+        f64::from_bits(c.to_bits() ^ c_sign),
+    )
 }
 
 /// `(a, b) ← (c·a + s·b, c·b − s·a)`: right-multiplying a rotation by an elementary
@@ -375,7 +463,7 @@ impl Motion {
     #[inline(always)]
     fn sincos(&self, q: f64) -> (f64, f64) {
         match *self {
-            Motion::RotX(sign) | Motion::RotY(sign) | Motion::RotZ(sign) => libm::sincos(sign * q),
+            Motion::RotX(sign) | Motion::RotY(sign) | Motion::RotZ(sign) => sincos(sign * q),
             _ => (0.0, 1.0),
         }
     }
@@ -399,15 +487,15 @@ impl Motion {
         let [c0, c1, c2] = &mut f.r;
         match *self {
             Motion::RotX(sign) => {
-                let (s, c) = libm::sincos(sign * q);
+                let (s, c) = sincos(sign * q);
                 mix(c1, c2, c, s);
             }
             Motion::RotY(sign) => {
-                let (s, c) = libm::sincos(sign * q);
+                let (s, c) = sincos(sign * q);
                 mix(c2, c0, c, s);
             }
             Motion::RotZ(sign) => {
-                let (s, c) = libm::sincos(sign * q);
+                let (s, c) = sincos(sign * q);
                 mix(c0, c1, c, s);
             }
             Motion::RotGeneral(a) => {
@@ -801,9 +889,15 @@ impl SerialChain {
     /// Forward kinematics without any check (`q.len() == dof` is assumed).
     #[inline]
     fn fk_raw(&self, q: &[f64]) -> Pose {
+        self.fk_frame(q).to_pose()
+    }
+
+    /// [`SerialChain::fk_raw`] as the hot loop's own [`Frame`].
+    #[inline]
+    fn fk_frame(&self, q: &[f64]) -> Frame {
         const N: usize = 8;
         let (Some((first, rest)), Some((&q0, q_rest))) = (self.hot.split_first(), q.split_first()) else {
-            return self.tip.frame.to_pose();
+            return self.tip.frame;
         };
         if self.hot.len() <= N {
             // All sincos first: they do not depend on the product, so they pipeline.
@@ -817,7 +911,7 @@ impl SerialChain {
                 acc = h.before.after(&acc);
                 h.motion.apply_sc(&mut acc, qi, sci);
             }
-            return self.tip.after(&acc).to_pose();
+            return self.tip.after(&acc);
         }
         let mut acc = first.before.frame;
         first.motion.apply(&mut acc, q0);
@@ -825,7 +919,19 @@ impl SerialChain {
             acc = h.before.after(&acc);
             h.motion.apply(&mut acc, qi);
         }
-        self.tip.after(&acc).to_pose()
+        self.tip.after(&acc)
+    }
+
+    /// Whether a row passes [`SerialChain::check_joints`] (its length is assumed): one
+    /// branch-free pass, so that the batch checks cost little and run inside the parallel
+    /// loop; the error itself is built by `check_joints` for the first failing row.
+    #[inline]
+    fn row_ok(&self, q: &[f64], check_limits: bool) -> bool {
+        let mut ok = true;
+        for ((&v, &lo), &hi) in q.iter().zip(&self.lower).zip(&self.upper) {
+            ok &= v.is_finite() & (!check_limits | ((lo <= v) & (v <= hi)));
+        }
+        ok
     }
 
     /// `base_from_tip` at joint values `q`, with limits checked.
@@ -915,7 +1021,9 @@ impl SerialChain {
 
     /// [`SerialChain::fk_batch_with`] writing each pose as a row-major 4×4 homogeneous
     /// matrix into `out` (16 values per configuration, a C-contiguous (M, 4, 4) array):
-    /// no intermediate `Vec<Pose>`, for callers that own the output buffer (numpy).
+    /// no intermediate `Vec<Pose>`, for callers that own the output buffer (numpy). On an
+    /// error (the same as `fk_batch_with`'s, naming the first bad row) the contents of
+    /// `out` are unspecified.
     pub fn fk_batch_into(&self, q_rows: &[f64], options: &FkOptions, out: &mut [f64]) -> Result<()> {
         let dof = self.dof();
         let rows = q_rows.len().checked_div(dof).unwrap_or(0);
@@ -934,34 +1042,44 @@ impl SerialChain {
                 got: format!("{} values", out.len()),
             });
         }
-        for (row, q) in q_rows.chunks_exact(dof.max(1)).enumerate() {
-            self.check_joints(q, options).map_err(|e| Error::InRow {
-                argument: "joints",
-                row,
-                error: Box::new(e),
-            })?;
-        }
-        let write = |(q, m): (&[f64], &mut [f64])| {
-            let p = self.fk_raw(q);
-            for r in 0..3 {
-                for c in 0..3 {
-                    m[4 * r + c] = p.rotation[(r, c)];
-                }
-                m[4 * r + 3] = p.translation[r];
-            }
-            m[12..16].copy_from_slice(&[0.0, 0.0, 0.0, 1.0]);
+        // Each row is checked where it is computed (in parallel, branch-free); the error
+        // of the first bad row is built afterwards.
+        let check_limits = options.check_limits;
+        let write = |(q, m): (&[f64], &mut [f64])| -> bool {
+            let f = self.fk_frame(q);
+            let m: &mut [f64; 16] = match m.try_into() {
+                Ok(m) => m,
+                Err(_) => return false,
+            };
+            *m = [
+                f.r[0][0], f.r[1][0], f.r[2][0], f.t[0], //
+                f.r[0][1], f.r[1][1], f.r[2][1], f.t[1], //
+                f.r[0][2], f.r[1][2], f.r[2][2], f.t[2], //
+                0.0, 0.0, 0.0, 1.0,
+            ];
+            self.row_ok(q, check_limits)
         };
-        if rows >= PARALLEL_MIN_ROWS {
+        let all_ok = if rows >= PARALLEL_MIN_ROWS {
             q_rows
                 .par_chunks_exact(dof)
                 .zip(out.par_chunks_exact_mut(16))
                 .with_min_len(1024)
-                .for_each(write);
+                .map(write)
+                .reduce(|| true, |a, b| a & b)
         } else {
             q_rows
                 .chunks_exact(dof.max(1))
                 .zip(out.chunks_exact_mut(16))
-                .for_each(write);
+                .fold(true, |ok, item| write(item) & ok)
+        };
+        if !all_ok {
+            for (row, q) in q_rows.chunks_exact(dof.max(1)).enumerate() {
+                self.check_joints(q, options).map_err(|e| Error::InRow {
+                    argument: "joints",
+                    row,
+                    error: Box::new(e),
+                })?;
+            }
         }
         Ok(())
     }

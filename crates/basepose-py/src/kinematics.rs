@@ -4,7 +4,7 @@
 use basepose_core::base;
 use basepose_core::kinematics::{DhConvention, DhJoint, DhRow, FkOptions, SerialChain};
 use numpy::ndarray::{Array2, Array3};
-use numpy::{IntoPyArray, PyArray2, PyArray3};
+use numpy::{IntoPyArray, PyArray2, PyArray3, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
@@ -164,15 +164,30 @@ impl PySerialChain {
         Q: &Bound<'py, PyAny>,
         allow_outside_limits: bool,
     ) -> PyResult<Bound<'py, PyArray3<f64>>> {
-        let (rows, flat) = matrix(Q, "Q", None, self.inner.dof())?;
         let opts = fk_options(allow_outside_limits);
         let chain = &self.inner;
-        let mut out = Array3::<f64>::zeros((rows, 4, 4));
-        let buf = out
-            .as_slice_mut()
-            .ok_or_else(|| invalid("Q", "internal: output not contiguous"))?;
-        py.detach(|| chain.fk_batch_into(&flat, &opts, buf)).py_err()?;
-        Ok(out.into_pyarray(py))
+        let run = |rows: usize, flat: &[f64]| -> PyResult<Bound<'py, PyArray3<f64>>> {
+            let mut out = Array3::<f64>::zeros((rows, 4, 4));
+            let buf = out
+                .as_slice_mut()
+                .ok_or_else(|| invalid("Q", "internal: output not contiguous"))?;
+            py.detach(|| chain.fk_batch_into(flat, &opts, buf)).py_err()?;
+            Ok(out.into_pyarray(py))
+        };
+        // A C-contiguous float64 (M, dof) array is read in place: no copy, and the core
+        // checks finiteness with the limits inside its parallel loop.
+        if let Ok(a) = Q.cast::<PyArray2<f64>>() {
+            if let Ok(ro) = a.try_readonly() {
+                let shape = ro.shape();
+                if ro.is_c_contiguous() && shape[1] == chain.dof() {
+                    if let Ok(flat) = ro.as_slice() {
+                        return run(shape[0], flat);
+                    }
+                }
+            }
+        }
+        let (rows, flat) = matrix(Q, "Q", None, chain.dof())?;
+        run(rows, &flat)
     }
 
     /// The geometric Jacobian (6, dof) at the tip, rows (angular; linear) in the base frame.

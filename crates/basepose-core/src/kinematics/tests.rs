@@ -397,6 +397,81 @@ fn batch_into_a_flat_buffer_writes_row_major_matrices() {
 }
 
 #[test]
+fn batch_into_names_the_first_bad_row_in_parallel_batches() {
+    let chain = ur5().unwrap();
+    let mut rng = SceneRng::new(11);
+    let rows = PARALLEL_MIN_ROWS + 7;
+    let mut flat: Vec<f64> = (0..rows).flat_map(|_| random_q(&mut rng, &chain)).collect();
+    let mut out = vec![0.0; 16 * rows];
+    flat[6 * 3000 + 2] = f64::NAN;
+    flat[6 * 4000 + 1] = 1e3; // outside the limits
+    match chain.fk_batch_into(&flat, &FkOptions::default(), &mut out) {
+        Err(Error::InRow { row: 3000, error, .. }) => {
+            assert!(matches!(*error, Error::NonFinite { index: 2, .. }), "{error}")
+        }
+        other => panic!("{other:?}"),
+    }
+    flat[6 * 3000 + 2] = 0.1;
+    match chain.fk_batch_into(&flat, &FkOptions::default(), &mut out) {
+        Err(Error::InRow { row: 4000, error, .. }) => assert!(matches!(*error, Error::JointLimit { .. }), "{error}"),
+        other => panic!("{other:?}"),
+    }
+    // Allowed outside the limits: computed, and equal to the single call.
+    chain.fk_batch_into(&flat, &FkOptions::unchecked(), &mut out).unwrap();
+    let q = &flat[6 * 4000..6 * 4001];
+    let expected = chain
+        .base_from_tip_with(q, &FkOptions::unchecked())
+        .unwrap()
+        .to_matrix();
+    for r in 0..4 {
+        for c in 0..4 {
+            assert_eq!(out[16 * 4000 + 4 * r + c], expected[(r, c)]);
+        }
+    }
+}
+
+#[test]
+fn branch_free_sincos_matches_libm() {
+    let mut rng = SceneRng::new(12);
+    let mut worst = 0.0f64;
+    let quarter_turns = (-40..=40).map(|k| f64::from(k) * FRAC_PI_2);
+    let samples = (0..200_000).map(|_| rng.range(-50.0, 50.0));
+    for x in quarter_turns.chain(samples).chain([0.0, -0.0, 1e-300, 3e4, -9.9e4]) {
+        let (s, c) = sincos(x);
+        let (s0, c0) = libm::sincos(x);
+        worst = worst.max((s - s0).abs()).max((c - c0).abs());
+    }
+    assert!(worst <= 4.0 * f64::EPSILON, "worst {worst:e}");
+    // Beyond the fast range, and non-finite: libm's answer.
+    for x in [2e5, -1e300, f64::INFINITY, f64::NAN] {
+        let (s, c) = sincos(x);
+        let (s0, c0) = libm::sincos(x);
+        assert!(s.to_bits() == s0.to_bits() && c.to_bits() == c0.to_bits(), "{x}");
+    }
+}
+
+#[test]
+fn axis_aligned_fixed_rotations_are_snapped_permutations() {
+    let quarter = Pose::new(rot_x(FRAC_PI_2), Vector3::new(0.1, 0.2, 0.3));
+    let fixed = Fixed::from_pose(&quarter);
+    assert_eq!(fixed.permutation, Some([(0, 1.0), (2, 1.0), (1, -1.0)]));
+    let acc = Frame::from_pose(&Pose::from_rotation_vector(
+        Vector3::new(0.3, -0.2, 0.5),
+        Vector3::new(1.0, 2.0, 3.0),
+    ));
+    let general = acc.mul(&Frame::from_pose(&quarter));
+    let fast = fixed.after(&acc);
+    for k in 0..3 {
+        for j in 0..3 {
+            assert!((fast.r[k][j] - general.r[k][j]).abs() < 1e-15);
+        }
+        assert!((fast.t[k] - general.t[k]).abs() < 1e-15);
+    }
+    let tilted = Pose::new(rot_x(0.3), Vector3::zeros());
+    assert_eq!(Fixed::from_pose(&tilted).permutation, None);
+}
+
+#[test]
 fn with_base_and_tip_compose() {
     let chain = ur5().unwrap();
     let base = Pose::from_rotation_vector(Vector3::new(0.1, 0.2, -0.3), Vector3::new(1.0, 2.0, 3.0));
