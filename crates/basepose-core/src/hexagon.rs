@@ -364,8 +364,10 @@ fn clip_roi(image: &GrayImage, roi: Option<Roi>) -> Result<Rect> {
 fn otsu_threshold(image: &GrayImage, roi: &Rect) -> Option<u8> {
     let mut hist = [0u64; 256];
     let w = image.width as usize;
-    // Every fourth row (≥ 32 rows sampled) is plenty for a threshold and quarters the cost.
-    let step = if roi.height >= 128 {
+    // Every 8th row of a tall ROI (≥ 32 rows sampled) is plenty for a threshold.
+    let step = if roi.height >= 256 {
+        8
+    } else if roi.height >= 128 {
         4
     } else if roi.height >= 64 {
         2
@@ -458,14 +460,18 @@ fn label_blobs(image: &GrayImage, roi: &Rect, threshold: u8, classes: &[bool], m
         while c < row.len() {
             let bright = row[c] > threshold;
             let s = c;
-            // Skip whole 16-byte chunks of one class (the count vectorises), then bytes.
-            while c + 16 <= row.len() {
-                let n = row[c..c + 16].iter().filter(|&&v| v > threshold).count();
-                if (bright && n == 16) || (!bright && n == 0) {
-                    c += 16;
+            // Skip whole 32-byte chunks of one class, then bytes: a chunk is all bright when
+            // its minimum is, all dark when its maximum is (u8 min/max vectorise).
+            while let Some(chunk) = row.get(c..c + 32) {
+                let whole = if bright {
+                    chunk.iter().fold(u8::MAX, |m, &v| m.min(v)) > threshold
                 } else {
+                    chunk.iter().fold(0, |m, &v| m.max(v)) <= threshold
+                };
+                if !whole {
                     break;
                 }
+                c += 32;
             }
             while c < row.len() && (row[c] > threshold) == bright {
                 c += 1;
@@ -811,8 +817,6 @@ impl Sampler<'_> {
         let (prev, next) = (lines[(i + 5) % 6], lines[(i + 1) % 6]);
         let (pa, pb) = (corners[i], corners[(i + 1) % 6]);
         let w = image.width as usize;
-        let keep =
-            |p: &Vector2<f64>| line.dist(p).abs() <= b.band && prev.dist(p) <= -b.clear && next.dist(p) <= -b.clear;
         let horizontal = line.n.y.abs() >= line.n.x.abs();
         let lo = pa.inf(&pb).add_scalar(-b.band - 1.0);
         let hi = pa.sup(&pb).add_scalar(b.band + 1.0);
@@ -858,12 +862,38 @@ impl Sampler<'_> {
             }
             let a0 = ((mid - half).floor() as i64).max(i_lo);
             let a1 = ((mid + half).ceil() as i64).min(i_hi);
+            if a1 < a0 {
+                continue;
+            }
+            // The three signed distances are linear along the cross-section: stepped, not
+            // recomputed per pixel.
+            let first = if horizontal {
+                Vector2::new(of, a0 as f64)
+            } else {
+                Vector2::new(a0 as f64, of)
+            };
+            let along = |l: &Line| if horizontal { l.n.y } else { l.n.x };
+            let (mut t, mut tp, mut tn) = (line.dist(&first), prev.dist(&first), next.dist(&first));
+            let (dt, dtp, dtn) = (along(&line), along(&prev), along(&next));
+            let (step, mut index) = if horizontal {
+                (w, a0 as usize * w + o as usize)
+            } else {
+                (1, o as usize * w + a0 as usize)
+            };
+            out.reserve((a1 - a0 + 1) as usize);
             for inner in a0..=a1 {
-                let (cc, rr) = if horizontal { (o, inner) } else { (inner, o) };
-                let p = Vector2::new(cc as f64, rr as f64);
-                if keep(&p) {
-                    out.push((p, f64::from(image.data[rr as usize * w + cc as usize])));
+                if t.abs() <= b.band && tp <= -b.clear && tn <= -b.clear {
+                    let p = if horizontal {
+                        Vector2::new(of, inner as f64)
+                    } else {
+                        Vector2::new(inner as f64, of)
+                    };
+                    out.push((p, f64::from(image.data[index])));
                 }
+                t += dt;
+                tp += dtp;
+                tn += dtn;
+                index += step;
             }
         }
     }

@@ -285,6 +285,8 @@ struct Fixed {
     frame: Frame,
     /// Column j of the rotation is `sign_j · e_{index_j}` (a signed permutation).
     permutation: Option<[(usize, f64); 3]>,
+    /// The rotation is the identity (decided once here, not per call).
+    identity: bool,
 }
 
 /// Entries within this of 0 or ±1 are taken as exact: `cos(π/2)` is 6.1e-17 in floating
@@ -295,6 +297,7 @@ impl Fixed {
     const IDENTITY: Fixed = Fixed {
         frame: Frame::IDENTITY,
         permutation: Some([(0, 1.0), (1, 1.0), (2, 1.0)]),
+        identity: true,
     };
 
     fn from_pose(p: &Pose) -> Self {
@@ -316,7 +319,11 @@ impl Fixed {
                 col[k] = sign;
             }
         }
-        Fixed { frame, permutation }
+        Fixed {
+            frame,
+            permutation,
+            identity: permutation == Fixed::IDENTITY.permutation,
+        }
     }
 
     /// `acc · self`.
@@ -325,7 +332,7 @@ impl Fixed {
         let t = acc.rotate(&self.frame.t);
         let t = [t[0] + acc.t[0], t[1] + acc.t[1], t[2] + acc.t[2]];
         match self.permutation {
-            Some([(0, a), (1, b), (2, c)]) if a > 0.0 && b > 0.0 && c > 0.0 => Frame { r: acc.r, t },
+            _ if self.identity => Frame { r: acc.r, t },
             Some(perm) => {
                 let col = |(k, sign): (usize, f64)| {
                     let c = acc.r[k];
