@@ -276,10 +276,10 @@ impl Frame {
     }
 }
 
-/// A fixed transform of the hot path. Its rotation is often axis-aligned (DH link
-/// lengths, URDF offsets without rpy or with rpy in quarter turns, the `Rx(±π/2)` of a DH
-/// twist): then `acc · F` reorders and negates columns of `acc` (no multiply) and only
-/// the translation costs 9 multiplies, instead of 36 for a general rotation.
+/// A fixed transform of the hot path. One with an identity rotation (DH link lengths,
+/// URDF offsets without rpy) costs 9 multiplies instead of 36. An axis-aligned rotation
+/// (rpy in quarter turns, the `Rx(±π/2)` of a DH twist) is snapped to its exact signed
+/// permutation, so that `acc · F` is exact (products with 0 and ±1).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Fixed {
     frame: Frame,
@@ -331,81 +331,22 @@ impl Fixed {
     fn after(&self, acc: &Frame) -> Frame {
         let t = acc.rotate(&self.frame.t);
         let t = [t[0] + acc.t[0], t[1] + acc.t[1], t[2] + acc.t[2]];
-        match self.permutation {
-            _ if self.identity => Frame { r: acc.r, t },
-            Some(perm) => {
-                let col = |(k, sign): (usize, f64)| {
-                    let c = acc.r[k];
-                    [sign * c[0], sign * c[1], sign * c[2]]
-                };
-                Frame {
-                    r: [col(perm[0]), col(perm[1]), col(perm[2])],
-                    t,
-                }
-            }
-            None => Frame {
+        if self.identity {
+            Frame { r: acc.r, t }
+        } else {
+            // A snapped permutation multiplies by exact 0 and ±1: the same result as
+            // reordering columns, without indexing the accumulator by a runtime value
+            // (which forces it out of registers).
+            Frame {
                 r: [
                     acc.rotate(&self.frame.r[0]),
                     acc.rotate(&self.frame.r[1]),
                     acc.rotate(&self.frame.r[2]),
                 ],
                 t,
-            },
+            }
         }
     }
-}
-
-/// `(sin x, cos x)`, branch-free for |x| ≤ 1e5 (libm's `sincos` beyond): the reduction
-/// `x = k·π/2 + r` in two parts of π/2 (Cody–Waite, as musl's medium path), musl's
-/// `__sin`/`__cos` kernel polynomials on |r| ≤ π/4, and the quadrant by swapping and sign
-/// flips instead of a branch (random joint angles make a quadrant branch unpredictable).
-/// Error ≤ ~2 ulp of 1 (checked against libm in the tests).
-#[inline(always)]
-// musl's constants, digit for digit (so that they can be checked against the source).
-#[allow(clippy::excessive_precision)]
-fn sincos(x: f64) -> (f64, f64) {
-    if !(x.abs() <= 1e5) {
-        return libm::sincos(x);
-    }
-    const PIO2_1: f64 = 1.570_796_326_734_125_614_17; // first 33 bits of π/2
-    const PIO2_1T: f64 = 6.077_100_506_506_192_249_32e-11; // π/2 − PIO2_1
-    const S: [f64; 6] = [
-        -1.666_666_666_666_663_243_48e-1,
-        8.333_333_333_322_489_461_24e-3,
-        -1.984_126_982_985_794_931_34e-4,
-        2.755_731_370_707_006_767_89e-6,
-        -2.505_076_025_340_686_341_95e-8,
-        1.589_690_995_211_550_102_21e-10,
-    ];
-    const C: [f64; 6] = [
-        4.166_666_666_666_660_190_37e-2,
-        -1.388_888_888_887_410_957_49e-3,
-        2.480_158_728_947_672_941_78e-5,
-        -2.755_731_435_139_066_330_35e-7,
-        2.087_572_321_298_174_827_90e-9,
-        -1.135_964_755_778_819_482_65e-11,
-    ];
-    // Nearest integer by adding and removing 1.5·2^52 (no libm `round` call on SSE2).
-    const SHIFT: f64 = 6_755_399_441_055_744.0;
-    let kf = (x * std::f64::consts::FRAC_2_PI + SHIFT) - SHIFT;
-    let r = (x - kf * PIO2_1) - kf * PIO2_1T;
-    let z = r * r;
-    let w = z * z;
-    let sin_poly = S[1] + z * (S[2] + z * S[3]) + z * w * (S[4] + z * S[5]);
-    let sin = r + z * r * (S[0] + z * sin_poly);
-    let cos_poly = z * (C[0] + z * (C[1] + z * C[2])) + w * w * (C[3] + z * (C[4] + z * C[5]));
-    let hz = 0.5 * z;
-    let one_minus = 1.0 - hz;
-    let cos = one_minus + (((1.0 - one_minus) - hz) + z * cos_poly);
-    let k = kf as i64;
-    let (s, c) = if k & 1 == 0 { (sin, cos) } else { (cos, sin) };
-    // Quadrant q: sin is negative for q = 2, 3; cos for q = 1, 2.
-    let s_sign = ((k as u64 >> 1) & 1) << 63;
-    let c_sign = (((k as u64).wrapping_add(1) >> 1) & 1) << 63;
-    (
-        f64::from_bits(s.to_bits() ^ s_sign),
-        f64::from_bits(c.to_bits() ^ c_sign),
-    )
 }
 
 /// `(a, b) ← (c·a + s·b, c·b − s·a)`: right-multiplying a rotation by an elementary
@@ -470,7 +411,7 @@ impl Motion {
     #[inline(always)]
     fn sincos(&self, q: f64) -> (f64, f64) {
         match *self {
-            Motion::RotX(sign) | Motion::RotY(sign) | Motion::RotZ(sign) => sincos(sign * q),
+            Motion::RotX(sign) | Motion::RotY(sign) | Motion::RotZ(sign) => libm::sincos(sign * q),
             _ => (0.0, 1.0),
         }
     }
@@ -494,15 +435,15 @@ impl Motion {
         let [c0, c1, c2] = &mut f.r;
         match *self {
             Motion::RotX(sign) => {
-                let (s, c) = sincos(sign * q);
+                let (s, c) = libm::sincos(sign * q);
                 mix(c1, c2, c, s);
             }
             Motion::RotY(sign) => {
-                let (s, c) = sincos(sign * q);
+                let (s, c) = libm::sincos(sign * q);
                 mix(c2, c0, c, s);
             }
             Motion::RotZ(sign) => {
-                let (s, c) = sincos(sign * q);
+                let (s, c) = libm::sincos(sign * q);
                 mix(c0, c1, c, s);
             }
             Motion::RotGeneral(a) => {

@@ -431,26 +431,6 @@ fn batch_into_names_the_first_bad_row_in_parallel_batches() {
 }
 
 #[test]
-fn branch_free_sincos_matches_libm() {
-    let mut rng = SceneRng::new(12);
-    let mut worst = 0.0f64;
-    let quarter_turns = (-40..=40).map(|k| f64::from(k) * FRAC_PI_2);
-    let samples = (0..200_000).map(|_| rng.range(-50.0, 50.0));
-    for x in quarter_turns.chain(samples).chain([0.0, -0.0, 1e-300, 3e4, -9.9e4]) {
-        let (s, c) = sincos(x);
-        let (s0, c0) = libm::sincos(x);
-        worst = worst.max((s - s0).abs()).max((c - c0).abs());
-    }
-    assert!(worst <= 4.0 * f64::EPSILON, "worst {worst:e}");
-    // Beyond the fast range, and non-finite: libm's answer.
-    for x in [2e5, -1e300, f64::INFINITY, f64::NAN] {
-        let (s, c) = sincos(x);
-        let (s0, c0) = libm::sincos(x);
-        assert!(s.to_bits() == s0.to_bits() && c.to_bits() == c0.to_bits(), "{x}");
-    }
-}
-
-#[test]
 fn axis_aligned_fixed_rotations_are_snapped_permutations() {
     let quarter = Pose::new(rot_x(FRAC_PI_2), Vector3::new(0.1, 0.2, 0.3));
     let fixed = Fixed::from_pose(&quarter);
