@@ -364,8 +364,16 @@ fn clip_roi(image: &GrayImage, roi: Option<Roi>) -> Result<Rect> {
 fn otsu_threshold(image: &GrayImage, roi: &Rect) -> Option<u8> {
     let mut hist = [0u64; 256];
     let w = image.width as usize;
-    // Every other row is plenty for a threshold and halves the cost.
-    let step = if roi.height >= 64 { 2 } else { 1 };
+    // Every 8th row of a tall ROI (≥ 32 rows sampled) is plenty for a threshold.
+    let step = if roi.height >= 256 {
+        8
+    } else if roi.height >= 128 {
+        4
+    } else if roi.height >= 64 {
+        2
+    } else {
+        1
+    };
     for r in (roi.y0..roi.y0 + roi.height).step_by(step) {
         let row = &image.data[r as usize * w + roi.x0 as usize..][..roi.width as usize];
         for &v in row {
@@ -452,14 +460,18 @@ fn label_blobs(image: &GrayImage, roi: &Rect, threshold: u8, classes: &[bool], m
         while c < row.len() {
             let bright = row[c] > threshold;
             let s = c;
-            // Skip whole 16-byte chunks of one class (the count vectorises), then bytes.
-            while c + 16 <= row.len() {
-                let n = row[c..c + 16].iter().filter(|&&v| v > threshold).count();
-                if (bright && n == 16) || (!bright && n == 0) {
-                    c += 16;
+            // Skip whole 32-byte chunks of one class, then bytes: a chunk is all bright when
+            // its minimum is, all dark when its maximum is (u8 min/max vectorise).
+            while let Some(chunk) = row.get(c..c + 32) {
+                let whole = if bright {
+                    chunk.iter().fold(u8::MAX, |m, &v| m.min(v)) > threshold
                 } else {
+                    chunk.iter().fold(0, |m, &v| m.max(v)) <= threshold
+                };
+                if !whole {
                     break;
                 }
+                c += 32;
             }
             while c < row.len() && (row[c] > threshold) == bright {
                 c += 1;
@@ -805,8 +817,6 @@ impl Sampler<'_> {
         let (prev, next) = (lines[(i + 5) % 6], lines[(i + 1) % 6]);
         let (pa, pb) = (corners[i], corners[(i + 1) % 6]);
         let w = image.width as usize;
-        let keep =
-            |p: &Vector2<f64>| line.dist(p).abs() <= b.band && prev.dist(p) <= -b.clear && next.dist(p) <= -b.clear;
         let horizontal = line.n.y.abs() >= line.n.x.abs();
         let lo = pa.inf(&pb).add_scalar(-b.band - 1.0);
         let hi = pa.sup(&pb).add_scalar(b.band + 1.0);
@@ -852,12 +862,38 @@ impl Sampler<'_> {
             }
             let a0 = ((mid - half).floor() as i64).max(i_lo);
             let a1 = ((mid + half).ceil() as i64).min(i_hi);
+            if a1 < a0 {
+                continue;
+            }
+            // The three signed distances are linear along the cross-section: stepped, not
+            // recomputed per pixel.
+            let first = if horizontal {
+                Vector2::new(of, a0 as f64)
+            } else {
+                Vector2::new(a0 as f64, of)
+            };
+            let along = |l: &Line| if horizontal { l.n.y } else { l.n.x };
+            let (mut t, mut tp, mut tn) = (line.dist(&first), prev.dist(&first), next.dist(&first));
+            let (dt, dtp, dtn) = (along(&line), along(&prev), along(&next));
+            let (step, mut index) = if horizontal {
+                (w, a0 as usize * w + o as usize)
+            } else {
+                (1, o as usize * w + a0 as usize)
+            };
+            out.reserve((a1 - a0 + 1) as usize);
             for inner in a0..=a1 {
-                let (cc, rr) = if horizontal { (o, inner) } else { (inner, o) };
-                let p = Vector2::new(cc as f64, rr as f64);
-                if keep(&p) {
-                    out.push((p, f64::from(image.data[rr as usize * w + cc as usize])));
+                if t.abs() <= b.band && tp <= -b.clear && tn <= -b.clear {
+                    let p = if horizontal {
+                        Vector2::new(of, inner as f64)
+                    } else {
+                        Vector2::new(inner as f64, of)
+                    };
+                    out.push((p, f64::from(image.data[index])));
                 }
+                t += dt;
+                tp += dtp;
+                tn += dtn;
+                index += step;
             }
         }
     }
@@ -929,12 +965,14 @@ fn refine_corners(
     if method == Subpixel::EdgeModel {
         let mut sigma = [0.7f64; 6];
         let mut levels: [Option<(f64, f64)>; 6] = [None; 6];
-        // Up to 96 lines across each side: the noise limit is then a few thousandths of a
-        // pixel, and the frame stays within the time budget. The band and the corner
-        // clearance depend on the blur; a second pass runs only when the fitted blur is far
-        // from the one assumed.
-        let max_lines = 96;
-        for _pass in 0..2 {
+        // Coarse to fine. The band and the corner clearance depend on the blur, which is
+        // not known yet: a first pass on a quarter of the lines (24) fits the blur, the
+        // levels and the line (to ~0.01 px) at a quarter of the cost; then up to 96 lines
+        // across each side (the noise limit is a few thousandths of a pixel) start from
+        // there and converge in a few steps. Another full pass runs only when the fitted
+        // blur is far from the one its band was chosen for.
+        for pass in 0..3 {
+            let max_lines = if pass == 0 { 24 } else { 96 };
             let assumed = sigma;
             let mut new_lines = lines;
             for i in 0..6 {
@@ -964,7 +1002,7 @@ fn refine_corners(
             }
             lines = new_lines;
             corners = corners_of(&lines).ok_or_else(|| not_converged("parallel neighbouring sides"))?;
-            if sigma.iter().zip(&assumed).all(|(a, b)| (a - b).abs() < 0.25) {
+            if pass > 0 && sigma.iter().zip(&assumed).all(|(a, b)| (a - b).abs() < 0.25) {
                 break;
             }
         }
@@ -1073,6 +1111,44 @@ fn gradient_line(image: &GrayImage, pixels: &[(Vector2<f64>, f64)], line: &Line,
     ))
 }
 
+/// `exp(x)` for `x ≤ 0` (clamped at −700; [`smooth_step`] needs [−24.5, 0]), inline and branch-free:
+/// `x = k ln 2 + r` with |r| ≤ ln 2 / 2 (ln 2 split in two so that r is exact), the
+/// degree-11 Taylor polynomial of `exp(r)` (truncation < 1e-14 relative), times `2^k` from
+/// the exponent bits. Relative error < 2e-14, far below the 1e-7 of Φ's approximation;
+/// the libm call it replaces was a fifth of a detection's time.
+#[inline(always)]
+fn exp_neg(x: f64) -> f64 {
+    // fdlibm's split of ln 2, digit for digit.
+    #[allow(clippy::excessive_precision)]
+    const LN2_HI: f64 = 6.931_471_803_691_238_2e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+    // 1/n! for n = 10 … 0 (Horner from 1/11!).
+    const INV_FACT: [f64; 11] = [
+        1.0 / 3_628_800.0,
+        1.0 / 362_880.0,
+        1.0 / 40_320.0,
+        1.0 / 5_040.0,
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        0.5,
+        1.0,
+        1.0,
+    ];
+    let x = x.clamp(-700.0, 0.0);
+    // Nearest integer for x ≤ 0 by truncation (a cast; `round` is a libm call on SSE2).
+    let k = (x * std::f64::consts::LOG2_E - 0.5) as i64;
+    let kf = k as f64;
+    let r = (x - kf * LN2_HI) - kf * LN2_LO;
+    let mut p = 1.0 / 39_916_800.0;
+    for c in INV_FACT {
+        p = p * r + c;
+    }
+    // k ∈ [−1010, 0]: 2^k is a normal number.
+    p * f64::from_bits(((k + 1023) as u64) << 52)
+}
+
 /// (Φ(z), φ(z)) of the standard normal for z = y/σ, from one exponential: Abramowitz &
 /// Stegun 7.1.26 (|error of Φ| < 1e-7) writes erfc(x) = poly(t)·exp(−x²), and
 /// exp(−x²) with x = |z|/√2 is √(2π)·φ(z). Tails beyond 7σ are cut.
@@ -1085,7 +1161,7 @@ fn smooth_step(y: f64, inv_sigma: f64) -> (f64, f64) {
     if z > 7.0 {
         return (1.0, 0.0);
     }
-    let e = (-0.5 * z * z).exp();
+    let e = exp_neg(-0.5 * z * z);
     let t = 1.0 / (1.0 + 0.327_591_1 * std::f64::consts::FRAC_1_SQRT_2 * z.abs());
     let poly =
         t * (0.254_829_592 + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
@@ -1680,6 +1756,18 @@ mod tests {
                 assert!((dv - fv).abs() < 1e-4, "dF/dv {dv} vs {fv}");
             }
         }
+    }
+
+    #[test]
+    fn exp_neg_matches_std_exp() {
+        let mut worst = 0.0f64;
+        for i in 0..=30_000 {
+            let x = -30.0 * f64::from(i) / 30_000.0;
+            worst = worst.max((exp_neg(x) / x.exp() - 1.0).abs());
+        }
+        assert!(worst < 2e-14, "worst relative error {worst:e}");
+        assert_eq!(exp_neg(0.0), 1.0);
+        assert!(exp_neg(-1e6) >= 0.0 && exp_neg(-1e6) < 1e-300);
     }
 
     #[test]

@@ -276,39 +276,75 @@ impl Frame {
     }
 }
 
-/// A fixed transform of the hot path; one with an identity rotation (common: DH link
-/// lengths, URDF offsets without rpy) costs 9 multiplies instead of 36.
+/// A fixed transform of the hot path. One with an identity rotation (DH link lengths,
+/// URDF offsets without rpy) costs 9 multiplies instead of 36. An axis-aligned rotation
+/// (rpy in quarter turns, the `Rx(±π/2)` of a DH twist) is snapped to its exact signed
+/// permutation, so that `acc · F` is exact (products with 0 and ±1).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Fixed {
     frame: Frame,
-    translation_only: bool,
+    /// Column j of the rotation is `sign_j · e_{index_j}` (a signed permutation).
+    permutation: Option<[(usize, f64); 3]>,
+    /// The rotation is the identity (decided once here, not per call).
+    identity: bool,
 }
+
+/// Entries within this of 0 or ±1 are taken as exact: `cos(π/2)` is 6.1e-17 in floating
+/// point, below the rounding of the product itself.
+const AXIS_ALIGNED_TOL: f64 = 1e-15;
 
 impl Fixed {
     const IDENTITY: Fixed = Fixed {
         frame: Frame::IDENTITY,
-        translation_only: true,
+        permutation: Some([(0, 1.0), (1, 1.0), (2, 1.0)]),
+        identity: true,
     };
 
     fn from_pose(p: &Pose) -> Self {
         let frame = Frame::from_pose(p);
+        let column = |c: &[f64; 3]| -> Option<(usize, f64)> {
+            let k = (0..3).find(|&k| (c[k].abs() - 1.0).abs() <= AXIS_ALIGNED_TOL)?;
+            let others_zero = (0..3).filter(|&j| j != k).all(|j| c[j].abs() <= AXIS_ALIGNED_TOL);
+            others_zero.then(|| (k, c[k].signum()))
+        };
+        let permutation = match (column(&frame.r[0]), column(&frame.r[1]), column(&frame.r[2])) {
+            (Some(a), Some(b), Some(c)) if a.0 != b.0 && b.0 != c.0 && a.0 != c.0 => Some([a, b, c]),
+            _ => None,
+        };
+        let mut frame = frame;
+        if let Some(perm) = permutation {
+            // Snap to the exact signed permutation that the hot path applies.
+            for (col, (k, sign)) in frame.r.iter_mut().zip(perm) {
+                *col = [0.0; 3];
+                col[k] = sign;
+            }
+        }
         Fixed {
             frame,
-            translation_only: frame.r == Frame::IDENTITY.r,
+            permutation,
+            identity: permutation == Fixed::IDENTITY.permutation,
         }
     }
 
     /// `acc · self`.
     #[inline(always)]
     fn after(&self, acc: &Frame) -> Frame {
-        if self.translation_only {
-            let t = acc.rotate(&self.frame.t);
-            Frame {
-                r: acc.r,
-                t: [t[0] + acc.t[0], t[1] + acc.t[1], t[2] + acc.t[2]],
-            }
+        let t = acc.rotate(&self.frame.t);
+        let t = [t[0] + acc.t[0], t[1] + acc.t[1], t[2] + acc.t[2]];
+        if self.identity {
+            Frame { r: acc.r, t }
         } else {
-            acc.mul(&self.frame)
+            // A snapped permutation multiplies by exact 0 and ±1: the same result as
+            // reordering columns, without indexing the accumulator by a runtime value
+            // (which forces it out of registers).
+            Frame {
+                r: [
+                    acc.rotate(&self.frame.r[0]),
+                    acc.rotate(&self.frame.r[1]),
+                    acc.rotate(&self.frame.r[2]),
+                ],
+                t,
+            }
         }
     }
 }
@@ -801,9 +837,15 @@ impl SerialChain {
     /// Forward kinematics without any check (`q.len() == dof` is assumed).
     #[inline]
     fn fk_raw(&self, q: &[f64]) -> Pose {
+        self.fk_frame(q).to_pose()
+    }
+
+    /// [`SerialChain::fk_raw`] as the hot loop's own [`Frame`].
+    #[inline]
+    fn fk_frame(&self, q: &[f64]) -> Frame {
         const N: usize = 8;
         let (Some((first, rest)), Some((&q0, q_rest))) = (self.hot.split_first(), q.split_first()) else {
-            return self.tip.frame.to_pose();
+            return self.tip.frame;
         };
         if self.hot.len() <= N {
             // All sincos first: they do not depend on the product, so they pipeline.
@@ -817,7 +859,7 @@ impl SerialChain {
                 acc = h.before.after(&acc);
                 h.motion.apply_sc(&mut acc, qi, sci);
             }
-            return self.tip.after(&acc).to_pose();
+            return self.tip.after(&acc);
         }
         let mut acc = first.before.frame;
         first.motion.apply(&mut acc, q0);
@@ -825,7 +867,19 @@ impl SerialChain {
             acc = h.before.after(&acc);
             h.motion.apply(&mut acc, qi);
         }
-        self.tip.after(&acc).to_pose()
+        self.tip.after(&acc)
+    }
+
+    /// Whether a row passes [`SerialChain::check_joints`] (its length is assumed): one
+    /// branch-free pass, so that the batch checks cost little and run inside the parallel
+    /// loop; the error itself is built by `check_joints` for the first failing row.
+    #[inline]
+    fn row_ok(&self, q: &[f64], check_limits: bool) -> bool {
+        let mut ok = true;
+        for ((&v, &lo), &hi) in q.iter().zip(&self.lower).zip(&self.upper) {
+            ok &= v.is_finite() & (!check_limits | ((lo <= v) & (v <= hi)));
+        }
+        ok
     }
 
     /// `base_from_tip` at joint values `q`, with limits checked.
@@ -915,7 +969,9 @@ impl SerialChain {
 
     /// [`SerialChain::fk_batch_with`] writing each pose as a row-major 4×4 homogeneous
     /// matrix into `out` (16 values per configuration, a C-contiguous (M, 4, 4) array):
-    /// no intermediate `Vec<Pose>`, for callers that own the output buffer (numpy).
+    /// no intermediate `Vec<Pose>`, for callers that own the output buffer (numpy). On an
+    /// error (the same as `fk_batch_with`'s, naming the first bad row) the contents of
+    /// `out` are unspecified.
     pub fn fk_batch_into(&self, q_rows: &[f64], options: &FkOptions, out: &mut [f64]) -> Result<()> {
         let dof = self.dof();
         let rows = q_rows.len().checked_div(dof).unwrap_or(0);
@@ -934,34 +990,44 @@ impl SerialChain {
                 got: format!("{} values", out.len()),
             });
         }
-        for (row, q) in q_rows.chunks_exact(dof.max(1)).enumerate() {
-            self.check_joints(q, options).map_err(|e| Error::InRow {
-                argument: "joints",
-                row,
-                error: Box::new(e),
-            })?;
-        }
-        let write = |(q, m): (&[f64], &mut [f64])| {
-            let p = self.fk_raw(q);
-            for r in 0..3 {
-                for c in 0..3 {
-                    m[4 * r + c] = p.rotation[(r, c)];
-                }
-                m[4 * r + 3] = p.translation[r];
-            }
-            m[12..16].copy_from_slice(&[0.0, 0.0, 0.0, 1.0]);
+        // Each row is checked where it is computed (in parallel, branch-free); the error
+        // of the first bad row is built afterwards.
+        let check_limits = options.check_limits;
+        let write = |(q, m): (&[f64], &mut [f64])| -> bool {
+            let f = self.fk_frame(q);
+            let m: &mut [f64; 16] = match m.try_into() {
+                Ok(m) => m,
+                Err(_) => return false,
+            };
+            *m = [
+                f.r[0][0], f.r[1][0], f.r[2][0], f.t[0], //
+                f.r[0][1], f.r[1][1], f.r[2][1], f.t[1], //
+                f.r[0][2], f.r[1][2], f.r[2][2], f.t[2], //
+                0.0, 0.0, 0.0, 1.0,
+            ];
+            self.row_ok(q, check_limits)
         };
-        if rows >= PARALLEL_MIN_ROWS {
+        let all_ok = if rows >= PARALLEL_MIN_ROWS {
             q_rows
                 .par_chunks_exact(dof)
                 .zip(out.par_chunks_exact_mut(16))
                 .with_min_len(1024)
-                .for_each(write);
+                .map(write)
+                .reduce(|| true, |a, b| a & b)
         } else {
             q_rows
                 .chunks_exact(dof.max(1))
                 .zip(out.chunks_exact_mut(16))
-                .for_each(write);
+                .fold(true, |ok, item| write(item) & ok)
+        };
+        if !all_ok {
+            for (row, q) in q_rows.chunks_exact(dof.max(1)).enumerate() {
+                self.check_joints(q, options).map_err(|e| Error::InRow {
+                    argument: "joints",
+                    row,
+                    error: Box::new(e),
+                })?;
+            }
         }
         Ok(())
     }
