@@ -13,16 +13,19 @@
 //! Jacobian; example robots in [`kinematics::examples`], whose URDF files live in
 //! `crates/basepose-core/data/robots/`), [`base`] (the base pose from the camera pose and
 //! the arm, planar correction), [`refine`] (maximum-likelihood estimate, covariance),
-//! [`crlb`](mod@crlb) (Cramér-Rao bound), [`render`] and [`hexagon`] (synthetic images and
+//! [`crlb`](mod@crlb) (Cramér-Rao bound), [`calibrate`] (multi-image intrinsics) and
+//! [`handeye`] (hand-eye calibration AX = XB), [`render`] and [`hexagon`] (synthetic images and
 //! sub-pixel detection), [`scene`] (synthetic scenes for tests, benches and the demo).
 #![deny(missing_docs)]
 
 pub mod base;
+pub mod calibrate;
 pub mod camera;
 pub mod config;
 pub mod crlb;
 pub mod error;
 pub mod gray;
+pub mod handeye;
 pub mod hexagon;
 pub mod interop;
 pub mod kinematics;
@@ -37,10 +40,15 @@ pub mod rotation;
 pub mod scene;
 
 pub use base::{locate_base, out_of_plane, planar_correction, planar_pose, pose_from_planar, OutOfPlane};
+pub use calibrate::{calibrate_intrinsics, CalibrateOptions, CalibrationView, IntrinsicsCalibration, NormalSolver};
 pub use camera::{Distortion, Intrinsics, Sensor};
 pub use crlb::{crlb, PrecisionSummary};
 pub use error::{Error, ErrorKind, Result};
 pub use gray::{decode_image, read_image, GrayImage};
+pub use handeye::{
+    calibrate_hand_eye, calibrate_hand_eye_refined, calibrate_hand_eye_with, HandEyeCalibration, HandEyeMethod,
+    HandEyeOptions, HandEyeView,
+};
 pub use hexagon::{
     detect_hexagon, lines_estimator, match_vertices, DetectOptions, Detection, DetectionReport, LabelFit, Labelling,
     MatchOptions, Roi, SideFit, Subpixel, VertexMatch,

@@ -93,7 +93,7 @@ pub enum RobustLoss {
 impl RobustLoss {
     /// `(ρ(s), ρ'(s))` for a squared residual `s`.
     #[inline]
-    fn rho(&self, s: f64) -> (f64, f64) {
+    pub(crate) fn rho(&self, s: f64) -> (f64, f64) {
         match *self {
             RobustLoss::None => (s, 1.0),
             RobustLoss::Huber { scale_px: c } => {
@@ -144,7 +144,7 @@ impl Default for LmOptions {
 }
 
 impl LmOptions {
-    fn validate(&self) -> Result<()> {
+    pub(crate) fn validate(&self) -> Result<()> {
         if self.max_iterations == 0 {
             return Err(Error::InvalidValue {
                 argument: "lm.max_iterations",

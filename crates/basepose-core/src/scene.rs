@@ -581,4 +581,63 @@ impl ArmScene {
             points,
         )
     }
+
+    /// The view of the same target from the same (still) base with the arm at `joints`:
+    /// `ref_from_camera = ref_from_base · base_from_hand(joints) · hand_from_camera`.
+    pub fn view_at(&self, joints: &[f64]) -> Result<Scene> {
+        let ref_from_camera = self.ref_from_base * self.chain.base_from_tip(joints)? * self.hand_from_camera;
+        Scene::new(
+            self.view.sensor,
+            self.view.intrinsics,
+            ref_from_camera,
+            self.view.points.clone(),
+        )
+    }
+
+    /// `count` arm configurations near `self.joints` (each joint moved uniformly by up to
+    /// `max_step`, within limits) from which the whole target projects inside the image
+    /// with `margin_px` to spare, with their views; the first is `self.joints` itself.
+    /// For multi-view tests: the base stands still while the arm moves the camera.
+    pub fn views_around(
+        &self,
+        rng: &mut SceneRng,
+        count: usize,
+        max_step: f64,
+        margin_px: f64,
+    ) -> Result<Vec<(Vec<f64>, Scene)>> {
+        let s = &self.view.sensor;
+        let inside = |v: &Scene| {
+            v.pixels.iter().all(|p| {
+                p.x >= margin_px
+                    && p.y >= margin_px
+                    && p.x <= f64::from(s.width) - 1.0 - margin_px
+                    && p.y <= f64::from(s.height) - 1.0 - margin_px
+            })
+        };
+        let mut out = vec![(self.joints.clone(), self.view.clone())];
+        let (lo, hi) = (self.chain.lower(), self.chain.upper());
+        for _ in 0..1000 * count {
+            if out.len() >= count {
+                break;
+            }
+            let q: Vec<f64> = self
+                .joints
+                .iter()
+                .enumerate()
+                .map(|(k, &q)| (q + rng.range(-max_step, max_step)).clamp(lo[k], hi[k]))
+                .collect();
+            if let Ok(v) = self.view_at(&q) {
+                if inside(&v) {
+                    out.push((q, v));
+                }
+            }
+        }
+        if out.len() < count {
+            return Err(crate::error::Error::NotFound {
+                what: "arm configurations with the target in view",
+                reason: format!("found {} of {count} within ±{max_step} of the joints", out.len()),
+            });
+        }
+        Ok(out)
+    }
 }
