@@ -2,6 +2,7 @@
 //! here; every number comes from `basepose-core`.
 
 mod batch;
+mod calibrate;
 mod commands;
 mod config;
 mod demo;
@@ -158,6 +159,11 @@ enum Command {
         #[arg(long, value_enum, default_value = "human")]
         format: Format,
     },
+    /// Multi-image calibration: shared intrinsics, or the hand-eye transform.
+    Calibrate {
+        #[command(subcommand)]
+        what: CalibrateCommand,
+    },
     /// Forward kinematics of a URDF chain.
     Fk {
         /// URDF file.
@@ -172,6 +178,41 @@ enum Command {
         /// Joint values q1,q2,... (radians / metres).
         #[arg(long, allow_hyphen_values = true)]
         joints: String,
+        /// Output format.
+        #[arg(long, value_enum, default_value = "human")]
+        format: Format,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum CalibrateCommand {
+    /// One f, S (and distortion) shared by several images of the config's target, with
+    /// a pose per image.
+    Intrinsics {
+        /// Config file with [camera] and [target].
+        #[arg(long)]
+        config: PathBuf,
+        /// JSON `{"views": [[[x, y], ...], ...]}`: per image, the pixels of target.points in order.
+        #[arg(long)]
+        views: PathBuf,
+        /// Distortion to estimate: none, radial (k1, k2), radial+tangential, full (+ k3).
+        #[arg(long, default_value = "none")]
+        distortion: String,
+        /// Pixel noise sigma for the covariance (default: from the residual).
+        #[arg(long)]
+        sigma_px: Option<f64>,
+        /// Output format.
+        #[arg(long, value_enum, default_value = "human")]
+        format: Format,
+    },
+    /// hand_from_camera from hand and camera poses taken with the base standing still.
+    HandEye {
+        /// JSON `{"base_from_hand": [4x4, ...], "ref_from_camera": [4x4, ...]}`.
+        #[arg(long)]
+        poses: PathBuf,
+        /// tsai (Tsai-Lenz), park (Park-Martin) or refined (joint least squares).
+        #[arg(long, default_value = "tsai")]
+        method: String,
         /// Output format.
         #[arg(long, value_enum, default_value = "human")]
         format: Format,
@@ -227,6 +268,16 @@ fn run(cli: Cli) -> Result<(), Fail> {
             out,
             format,
         } => batch::run(&config, &images, &joints, &out, format, units),
+        Command::Calibrate { what } => match what {
+            CalibrateCommand::Intrinsics {
+                config,
+                views,
+                distortion,
+                sigma_px,
+                format,
+            } => calibrate::intrinsics(&config, &views, &distortion, sigma_px, format),
+            CalibrateCommand::HandEye { poses, method, format } => calibrate::hand_eye(&poses, &method, format),
+        },
         Command::Fk {
             urdf,
             base,

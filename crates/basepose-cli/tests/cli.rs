@@ -648,3 +648,142 @@ fn units_option_scales_printed_lengths() {
     ]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+fn mat4_mul(a: &[[f64; 4]; 4], b: &[[f64; 4]; 4]) -> [[f64; 4]; 4] {
+    let mut m = [[0.0; 4]; 4];
+    for i in 0..4 {
+        for j in 0..4 {
+            m[i][j] = (0..4).map(|k| a[i][k] * b[k][j]).sum();
+        }
+    }
+    m
+}
+
+/// A rotation about x (axis 0) or z (axis 2) by `a` with a translation.
+fn rigid(axis: usize, a: f64, t: [f64; 3]) -> [[f64; 4]; 4] {
+    let (c, s) = (a.cos(), a.sin());
+    let r = if axis == 0 {
+        [[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]]
+    } else {
+        [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
+    };
+    let mut m = [[0.0; 4]; 4];
+    for i in 0..3 {
+        m[i][..3].copy_from_slice(&r[i]);
+        m[i][3] = t[i];
+    }
+    m[3][3] = 1.0;
+    m
+}
+
+#[test]
+fn calibrate_hand_eye_json_recovers_the_transform() {
+    let x = mat4_mul(&rigid(0, 0.3, [0.01, 0.02, 0.05]), &rigid(2, -0.2, [0.0; 3]));
+    let hands: Vec<[[f64; 4]; 4]> = [(0, 0.0), (0, 0.5), (2, 0.7), (0, -0.4), (2, -0.9)]
+        .iter()
+        .enumerate()
+        .map(|(k, &(axis, a))| rigid(axis, a, [0.1 * k as f64, 0.05, 0.3]))
+        .collect();
+    let cams: Vec<[[f64; 4]; 4]> = hands.iter().map(|h| mat4_mul(h, &x)).collect();
+    let doc = serde_json::json!({"base_from_hand": hands, "ref_from_camera": cams});
+    let f = tmp("handeye.json", &doc.to_string());
+    for method in ["tsai", "park", "refined"] {
+        let out = basepose(&[
+            "calibrate",
+            "hand-eye",
+            "--poses",
+            f.to_str().unwrap(),
+            "--method",
+            method,
+            "--format",
+            "json",
+        ]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON document");
+        for i in 0..4 {
+            for j in 0..4 {
+                let got = v["hand_from_camera"][i][j].as_f64().unwrap();
+                assert!(
+                    (got - x[i][j]).abs() < 1e-9,
+                    "{method} [{i}][{j}]: {got} vs {}",
+                    x[i][j]
+                );
+            }
+        }
+        assert_eq!(v["method"], method);
+    }
+    // One rotation axis only: a processing failure (exit 1) naming the views.
+    let flat: Vec<[[f64; 4]; 4]> = (0..4).map(|k| rigid(2, 0.3 * k as f64, [0.1, 0.0, 0.0])).collect();
+    let cams: Vec<[[f64; 4]; 4]> = flat.iter().map(|h| mat4_mul(h, &x)).collect();
+    let f = tmp(
+        "handeye_flat.json",
+        &serde_json::json!({"base_from_hand": flat, "ref_from_camera": cams}).to_string(),
+    );
+    let out = basepose(&["calibrate", "hand-eye", "--poses", f.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("same axis"));
+    // A bad method or a malformed file: usage errors (exit 2).
+    let out = basepose(&[
+        "calibrate",
+        "hand-eye",
+        "--poses",
+        f.to_str().unwrap(),
+        "--method",
+        "magic",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let bad = tmp(
+        "handeye_bad.json",
+        r#"{"base_from_hand": [[[1, 0], [0, 1]]], "ref_from_camera": []}"#,
+    );
+    let out = basepose(&["calibrate", "hand-eye", "--poses", bad.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("base_from_hand[0]"));
+}
+
+#[test]
+fn calibrate_intrinsics_from_views_json() {
+    let text = std::fs::read_to_string(root().join("examples/paper_150_pixels.csv")).unwrap();
+    let px: Vec<[f64; 2]> = text
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with('x') && !l.trim().is_empty())
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|x| x.trim().parse().unwrap()).collect();
+            [v[0], v[1]]
+        })
+        .collect();
+    let f = tmp("views.json", &serde_json::json!({"views": [px]}).to_string());
+    let out = basepose(&[
+        "calibrate",
+        "intrinsics",
+        "--config",
+        "examples/paper.toml",
+        "--views",
+        f.to_str().unwrap(),
+        "--format",
+        "json",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON document");
+    let focal = v["focal_mm"].as_f64().unwrap();
+    assert!((focal - 17.5).abs() < 0.0175, "f = {focal}");
+    assert_eq!(v["rms_px"].as_array().unwrap().len(), 1);
+    let short = tmp(
+        "views_short.json",
+        &serde_json::json!({"views": [px, px[..5].to_vec()]}).to_string(),
+    );
+    let out = basepose(&[
+        "calibrate",
+        "intrinsics",
+        "--config",
+        "examples/paper.toml",
+        "--views",
+        short.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("views row 1"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

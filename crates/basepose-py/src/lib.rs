@@ -2,6 +2,7 @@
 //! `basepose-core` and converts results. One binding file per core module; this module
 //! only registers them.
 
+mod calibrate;
 mod camera;
 mod convert;
 mod errors;
@@ -22,6 +23,7 @@ fn _basepose(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     errors::register(m)?;
     camera::register(m)?;
+    calibrate::register(m)?;
     lines::register(m)?;
     locate::register(m)?;
     refine::register(m)?;

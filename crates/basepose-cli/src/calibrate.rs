@@ -1,0 +1,231 @@
+//! `basepose calibrate intrinsics|hand-eye`: multi-image calibration from files.
+//!
+//! Inputs (JSON):
+//! - views: `{"views": [[[x, y], ...], ...]}` (or the bare list of views): the pixels of
+//!   the config's target points, in the order of `target.points`, one list per image;
+//! - poses: `{"base_from_hand": [H, ...], "ref_from_camera": [H, ...]}` with each H a 4×4
+//!   row-major nested list, equal lengths, taken with the base standing still.
+
+use std::path::Path;
+
+use basepose_core::calibrate::{calibrate_intrinsics, CalibrateOptions, CalibrationView};
+use basepose_core::handeye::{calibrate_hand_eye, HandEyeMethod};
+use basepose_core::refine::DistortionMode;
+use basepose_core::Pose;
+use nalgebra::{Matrix4, Vector2};
+use serde_json::{json, Value};
+
+use crate::config::Config;
+use crate::fail::{Fail, FailExt};
+use crate::output::{finite_or_null, Format};
+
+fn read_json(path: &Path, what: &str) -> Result<Value, Fail> {
+    let text = std::fs::read_to_string(path).usage(format!("cannot read {what} {}", path.display()))?;
+    serde_json::from_str(&text).usage(format!("{what} {}", path.display()))
+}
+
+fn number(v: &Value, at: &str) -> Result<f64, String> {
+    v.as_f64()
+        .filter(|x| x.is_finite())
+        .ok_or(format!("{at} is not a finite number"))
+}
+
+fn parse_views(v: &Value) -> Result<Vec<Vec<Vector2<f64>>>, String> {
+    let list = match v {
+        Value::Array(a) => a,
+        Value::Object(o) => match o.get("views") {
+            Some(Value::Array(a)) => a,
+            _ => return Err("expected an object with a \"views\" array".into()),
+        },
+        _ => return Err("expected {\"views\": [[[x, y], ...], ...]}".into()),
+    };
+    list.iter()
+        .enumerate()
+        .map(|(k, view)| {
+            let pts = view.as_array().ok_or(format!("views[{k}] is not a list of [x, y]"))?;
+            pts.iter()
+                .enumerate()
+                .map(|(i, p)| {
+                    let xy = p
+                        .as_array()
+                        .filter(|a| a.len() == 2)
+                        .ok_or(format!("views[{k}][{i}] is not a pair [x, y]"))?;
+                    Ok(Vector2::new(
+                        number(&xy[0], &format!("views[{k}][{i}][0]"))?,
+                        number(&xy[1], &format!("views[{k}][{i}][1]"))?,
+                    ))
+                })
+                .collect()
+        })
+        .collect()
+}
+
+fn parse_poses(v: &Value, key: &'static str) -> Result<Vec<Pose>, String> {
+    let list = v
+        .get(key)
+        .and_then(Value::as_array)
+        .ok_or(format!("missing the \"{key}\" list of 4x4 matrices"))?;
+    list.iter()
+        .enumerate()
+        .map(|(k, h)| {
+            let rows = h
+                .as_array()
+                .filter(|r| r.len() == 4)
+                .ok_or(format!("{key}[{k}] is not a 4x4 matrix"))?;
+            let mut m = Matrix4::zeros();
+            for (i, row) in rows.iter().enumerate() {
+                let r = row
+                    .as_array()
+                    .filter(|r| r.len() == 4)
+                    .ok_or(format!("{key}[{k}] row {i} does not have 4 numbers"))?;
+                for (j, x) in r.iter().enumerate() {
+                    m[(i, j)] = number(x, &format!("{key}[{k}][{i}][{j}]"))?;
+                }
+            }
+            Pose::from_matrix(key, &m).map_err(|e| format!("{key}[{k}]: {e}"))
+        })
+        .collect()
+}
+
+fn pose_json(p: &Pose) -> Value {
+    let m = p.to_matrix();
+    Value::Array(
+        (0..4)
+            .map(|i| Value::Array((0..4).map(|j| finite_or_null(m[(i, j)])).collect()))
+            .collect(),
+    )
+}
+
+/// `basepose calibrate intrinsics`.
+pub fn intrinsics(
+    config: &Path,
+    views: &Path,
+    distortion: &str,
+    sigma_px: Option<f64>,
+    format: Format,
+) -> Result<(), Fail> {
+    let cfg = Config::load(config)?;
+    let sensor = cfg.sensor().usage(format!("config {}: [camera]", config.display()))?;
+    let points = cfg.points();
+    let pixel_views =
+        parse_views(&read_json(views, "views")?).map_err(|m| Fail::usage(format!("views {}: {m}", views.display())))?;
+    let mode = match distortion {
+        "none" => DistortionMode::None,
+        "radial" => DistortionMode::Estimate {
+            k1k2: true,
+            tangential: false,
+            k3: false,
+        },
+        "radial+tangential" => DistortionMode::Estimate {
+            k1k2: true,
+            tangential: true,
+            k3: false,
+        },
+        "full" => DistortionMode::Estimate {
+            k1k2: true,
+            tangential: true,
+            k3: true,
+        },
+        other => {
+            return Err(Fail::usage(format!(
+                "--distortion {other:?} is not one of none, radial, radial+tangential, full"
+            )))
+        }
+    };
+    let vs: Vec<CalibrationView> = pixel_views
+        .into_iter()
+        .map(|px| CalibrationView::new(points.clone(), px))
+        .collect();
+    let opts = CalibrateOptions {
+        distortion: mode,
+        sigma_px,
+        ..CalibrateOptions::default()
+    };
+    let c = calibrate_intrinsics(&vs, &sensor, &opts).processing(format!(
+        "calibrating from {} with {}",
+        views.display(),
+        config.display()
+    ))?;
+    let std = c.std();
+    match format {
+        Format::Json => {
+            let doc = json!({
+                "focal_mm": c.focal_mm(),
+                "scale": c.scale(),
+                "distortion": c.intrinsics.distortion.to_opencv().to_vec(),
+                "std": std.map(|s| s.iter().map(|v| finite_or_null(*v)).collect::<Vec<_>>()),
+                "parameter_names": basepose_core::calibrate::SHARED_NAMES.to_vec(),
+                "sigma_px": c.sigma_px_used,
+                "unobservable": c.unobservable,
+                "rms_px": c.rms_px,
+                "rms_px_all": c.rms_px_all,
+                "ref_from_camera": c.ref_from_camera.iter().map(pose_json).collect::<Vec<_>>(),
+                "iterations": c.report.iterations,
+                "stop": c.report.stop.name(),
+            });
+            println!("{doc}");
+        }
+        Format::Human => {
+            let sd = |k: usize| std.map_or("-".to_string(), |s| format!("{:.4e}", s[k]));
+            println!("views       {}", c.rms_px.len());
+            println!("focal_mm    {:.6}  (std {})", c.focal_mm(), sd(0));
+            println!("scale       {:.6}  (std {})", c.scale(), sd(1));
+            let d = c.intrinsics.distortion;
+            println!(
+                "distortion  k1 {:.4e} k2 {:.4e} p1 {:.4e} p2 {:.4e} k3 {:.4e}",
+                d.k1, d.k2, d.p1, d.p2, d.k3
+            );
+            println!(
+                "rms_px      {:.4} over all points; per view {:?}",
+                c.rms_px_all,
+                c.rms_px.iter().map(|r| format!("{r:.3}")).collect::<Vec<_>>()
+            );
+            if c.unobservable {
+                println!("warning     some shared parameter is not determined by these views");
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `basepose calibrate hand-eye`.
+pub fn hand_eye(poses: &Path, method: &str, format: Format) -> Result<(), Fail> {
+    let v = read_json(poses, "poses")?;
+    let ctx = |m: String| Fail::usage(format!("poses {}: {m}", poses.display()));
+    let a = parse_poses(&v, "base_from_hand").map_err(ctx)?;
+    let c = parse_poses(&v, "ref_from_camera").map_err(ctx)?;
+    let m = HandEyeMethod::parse(method).map_err(|e| Fail::usage(format!("--method: {e}")))?;
+    let r = calibrate_hand_eye(&a, &c, m).processing(format!("hand-eye from {}", poses.display()))?;
+    match format {
+        Format::Json => {
+            let doc = json!({
+                "hand_from_camera": pose_json(&r.hand_from_camera),
+                "ref_from_base": pose_json(&r.ref_from_base),
+                "method": r.method.name(),
+                "pairs_used": r.pairs_used,
+                "pairs_skipped": r.pairs_skipped,
+                "rotation_residual_deg": finite_or_null(r.rotation_residual_deg),
+                "translation_residual": finite_or_null(r.translation_residual),
+                "axis_spread_deg": finite_or_null(r.axis_spread_deg),
+                "translation_singular_values": r.translation_singular_values.to_vec(),
+            });
+            println!("{doc}");
+        }
+        Format::Human => {
+            let t = r.hand_from_camera.translation;
+            let rv = r.hand_from_camera.rotation_vector();
+            println!("method            {}", r.method.name());
+            println!("hand_from_camera  translation [{:.6}, {:.6}, {:.6}]", t.x, t.y, t.z);
+            println!(
+                "                  rotation vector [{:.6}, {:.6}, {:.6}] rad",
+                rv.x, rv.y, rv.z
+            );
+            println!(
+                "residuals         rotation {:.4}° rms, translation {:.4e} rms over {} pairs ({} too small)",
+                r.rotation_residual_deg, r.translation_residual, r.pairs_used, r.pairs_skipped
+            );
+            println!("axis spread       {:.2}°", r.axis_spread_deg);
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,267 @@
+//! Bindings of `basepose_core::calibrate` and `basepose_core::handeye`: multi-image
+//! intrinsics calibration and eye-in-hand calibration AX = XB.
+
+use basepose_core::calibrate::{self, CalibrateOptions, CalibrationView, IntrinsicsCalibration, SHARED_NAMES};
+use basepose_core::camera::Sensor;
+use basepose_core::handeye::{self, HandEyeMethod, HandEyeOptions};
+use basepose_core::refine::{DistortionMode, LmOptions};
+use basepose_core::Pose;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PySequence};
+
+use crate::camera::{distortion_arg, PySensor};
+use crate::convert::{finite, points2, points3, pose as pose_arg, to_array, to_array1};
+use crate::errors::{invalid, IntoPy};
+
+/// The shared intrinsics of several views of known targets, with a pose per view.
+#[pyclass(name = "IntrinsicsCalibration", module = "basepose", frozen)]
+#[derive(Debug)]
+pub struct PyIntrinsicsCalibration {
+    inner: IntrinsicsCalibration,
+    sensor: Sensor,
+}
+
+#[pymethods]
+impl PyIntrinsicsCalibration {
+    /// The shared focal length in mm.
+    #[getter]
+    fn focal_mm(&self) -> f64 {
+        self.inner.focal_mm()
+    }
+    /// The shared scale factor S.
+    #[getter]
+    fn scale(&self) -> f64 {
+        self.inner.scale()
+    }
+    /// The shared distortion (k1, k2, p1, p2, k3), OpenCV order (zeros when not modelled).
+    #[getter]
+    fn distortion<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
+        to_array1(py, &self.inner.intrinsics.distortion.to_opencv())
+    }
+    /// The pinhole matrix K (3x3) on the sensor.
+    #[getter(K)]
+    fn k<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray2<f64>> {
+        to_array(py, &self.inner.intrinsics.k_matrix(&self.sensor))
+    }
+    /// The camera pose ref_from_camera (4x4) of each view, in input order.
+    #[getter]
+    fn poses<'py>(&self, py: Python<'py>) -> Vec<Bound<'py, numpy::PyArray2<f64>>> {
+        self.inner
+            .ref_from_camera
+            .iter()
+            .map(|p| to_array(py, &p.to_matrix()))
+            .collect()
+    }
+    /// RMS reprojection distance (px) of each view, shape (V,).
+    #[getter]
+    fn rms_px<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
+        to_array1(py, &self.inner.rms_px)
+    }
+    /// RMS reprojection distance (px) over all points.
+    #[getter]
+    fn rms_px_all(&self) -> f64 {
+        self.inner.rms_px_all
+    }
+    /// Covariance (7x7) of (focal_mm, scale, k1, k2, p1, p2, k3) (`parameter_names`);
+    /// zero rows for parameters held fixed; None without degrees of freedom for sigma.
+    #[getter]
+    fn covariance<'py>(&self, py: Python<'py>) -> Option<Bound<'py, numpy::PyArray2<f64>>> {
+        self.inner.covariance.as_ref().map(|c| to_array(py, c))
+    }
+    /// Standard deviations (7,) of the shared parameters; None without a covariance.
+    #[getter]
+    fn std<'py>(&self, py: Python<'py>) -> Option<Bound<'py, numpy::PyArray1<f64>>> {
+        self.inner.std().map(|s| to_array1(py, s.as_slice()))
+    }
+    /// Names of the shared parameters, the order of `covariance` and `std`.
+    #[getter]
+    fn parameter_names(&self) -> Vec<&'static str> {
+        SHARED_NAMES.to_vec()
+    }
+    /// The pixel noise sigma behind the covariance (given, or estimated from the residual).
+    #[getter]
+    fn sigma_px(&self) -> Option<f64> {
+        self.inner.sigma_px_used
+    }
+    /// True when some shared direction is not determined by the views.
+    #[getter]
+    fn unobservable(&self) -> bool {
+        self.inner.unobservable
+    }
+    /// Indices of the views whose own estimate failed (they still took part).
+    #[getter]
+    fn failed_starts(&self) -> Vec<usize> {
+        self.inner.failed_starts.clone()
+    }
+    /// The joint refinement report (iterations, initial_cost, final_cost, stop).
+    #[getter]
+    fn report<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let r = &self.inner.report;
+        let d = PyDict::new(py);
+        d.set_item("iterations", r.iterations)?;
+        d.set_item("initial_cost", r.initial_cost)?;
+        d.set_item("final_cost", r.final_cost)?;
+        d.set_item("stop", r.stop.name())?;
+        Ok(d)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "IntrinsicsCalibration(focal_mm={:.6}, scale={:.6}, views={}, rms_px_all={:.3e})",
+            self.inner.focal_mm(),
+            self.inner.scale(),
+            self.inner.rms_px.len(),
+            self.inner.rms_px_all
+        )
+    }
+}
+
+/// The distortion argument: None, coefficients (held fixed), or a string naming the
+/// coefficients to estimate.
+fn distortion_mode(obj: Option<&Bound<'_, PyAny>>) -> PyResult<DistortionMode> {
+    let Some(o) = obj.filter(|o| !o.is_none()) else {
+        return Ok(DistortionMode::None);
+    };
+    if let Ok(s) = o.extract::<String>() {
+        return match s.as_str() {
+            "radial" => Ok(DistortionMode::Estimate {
+                k1k2: true,
+                tangential: false,
+                k3: false,
+            }),
+            "radial+tangential" => Ok(DistortionMode::Estimate {
+                k1k2: true,
+                tangential: true,
+                k3: false,
+            }),
+            "full" => Ok(DistortionMode::Estimate {
+                k1k2: true,
+                tangential: true,
+                k3: true,
+            }),
+            other => Err(invalid(
+                "distortion",
+                format!("{other:?} is not one of \"radial\", \"radial+tangential\", \"full\" (or give coefficients)"),
+            )),
+        };
+    }
+    Ok(DistortionMode::Given(distortion_arg(Some(o))?))
+}
+
+/// Multi-image calibration of one focal length f, scale S (and, optionally, distortion)
+/// shared by several views of known targets, with a pose ref_from_camera per view:
+/// per-view estimates, their median f and S, then one Levenberg-Marquardt on all
+/// reprojection errors (Schur complement on the shared block).
+///
+/// `views`: a list of `(object_points (N,3), pixels (N,2))`, at least one (each view at
+/// least 6 points). `distortion`: None (no distortion), 5 OpenCV coefficients (held
+/// fixed), or "radial" / "radial+tangential" / "full" to estimate k1, k2 / + p1, p2 /
+/// + k3. `sigma_px`: the pixel noise for the covariance (default: from the residual).
+/// A bad view raises with its index ("views row 3: ...").
+#[pyfunction]
+#[pyo3(signature = (views, sensor, *, distortion=None, sigma_px=None, max_iterations=None))]
+fn calibrate_intrinsics(
+    py: Python<'_>,
+    views: &Bound<'_, PyAny>,
+    sensor: &PySensor,
+    distortion: Option<&Bound<'_, PyAny>>,
+    sigma_px: Option<f64>,
+    max_iterations: Option<usize>,
+) -> PyResult<PyIntrinsicsCalibration> {
+    let seq = views
+        .cast::<PySequence>()
+        .map_err(|_| invalid("views", "expected a list of (object_points, pixels) pairs"))?;
+    let mut vs = Vec::new();
+    for k in 0..seq.len()? {
+        let item = seq.get_item(k)?;
+        let pair = item
+            .cast::<PySequence>()
+            .ok()
+            .filter(|p| p.len().ok() == Some(2))
+            .ok_or_else(|| invalid(&format!("views[{k}]"), "expected an (object_points, pixels) pair"))?;
+        let pts = points3(&pair.get_item(0)?, &format!("views[{k}].object_points"))?;
+        let px = points2(&pair.get_item(1)?, &format!("views[{k}].pixels"))?;
+        vs.push(CalibrationView::new(pts, px));
+    }
+    if let Some(s) = sigma_px {
+        finite(&[("sigma_px", s)])?;
+    }
+    let mut lm = LmOptions::default();
+    if let Some(m) = max_iterations {
+        if m == 0 {
+            return Err(invalid("max_iterations", "must be >= 1"));
+        }
+        lm.max_iterations = m;
+    }
+    let opts = CalibrateOptions {
+        distortion: distortion_mode(distortion)?,
+        sigma_px,
+        lm,
+        ..CalibrateOptions::default()
+    };
+    let s = sensor.inner;
+    let inner = py.detach(|| calibrate::calibrate_intrinsics(&vs, &s, &opts)).py_err()?;
+    Ok(PyIntrinsicsCalibration { inner, sensor: s })
+}
+
+/// A list of 4x4 poses, each named by its index.
+fn pose_list(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<Vec<Pose>> {
+    let seq = obj
+        .cast::<PySequence>()
+        .map_err(|_| invalid(name, "expected a list of 4x4 poses"))?;
+    (0..seq.len()?)
+        .map(|k| pose_arg(&seq.get_item(k)?, name).map_err(|e| invalid(&format!("{name}[{k}]"), e)))
+        .collect()
+}
+
+/// Eye-in-hand calibration AX = XB with the base standing still and the target fixed:
+/// hand_from_camera (4x4) from equal-length lists of 4x4 `base_to_hand` (base_from_hand,
+/// forward kinematics) and `camera_poses` (ref_from_camera, camera estimates), using all
+/// pairs of views. `method`: "tsai" (Tsai-Lenz 1989), "park" (Park-Martin 1994) or
+/// "refined" (without pixels: a joint nonlinear least squares of hand_from_camera and the
+/// fixed ref_from_base on every view's camera-pose residual, rotation and translation
+/// weighted by their residual levels at Park's start). Raises DegenerateError naming the
+/// views when the motions turn by less than 1 degree or about one axis only.
+/// `full_output=True` returns a dict with the transform and the diagnostics instead.
+#[pyfunction]
+#[pyo3(signature = (base_to_hand, camera_poses, method="tsai", *, full_output=false))]
+fn calibrate_hand_eye<'py>(
+    py: Python<'py>,
+    base_to_hand: &Bound<'py, PyAny>,
+    camera_poses: &Bound<'py, PyAny>,
+    method: &str,
+    full_output: bool,
+) -> PyResult<Bound<'py, PyAny>> {
+    let a = pose_list(base_to_hand, "base_to_hand")?;
+    let c = pose_list(camera_poses, "camera_poses")?;
+    let m = HandEyeMethod::parse(method).py_err()?;
+    let r = py
+        .detach(|| handeye::calibrate_hand_eye_with(&a, &c, m, &HandEyeOptions::default()))
+        .py_err()?;
+    let x = to_array(py, &r.hand_from_camera.to_matrix());
+    if !full_output {
+        return Ok(x.into_any());
+    }
+    let d = PyDict::new(py);
+    d.set_item("hand_from_camera", x)?;
+    d.set_item("ref_from_base", to_array(py, &r.ref_from_base.to_matrix()))?;
+    d.set_item("method", r.method.name())?;
+    d.set_item("pairs_used", r.pairs_used)?;
+    d.set_item("pairs_skipped", r.pairs_skipped)?;
+    d.set_item("rotation_residual_deg", r.rotation_residual_deg)?;
+    d.set_item("translation_residual", r.translation_residual)?;
+    d.set_item("axis_spread_deg", r.axis_spread_deg)?;
+    d.set_item(
+        "translation_singular_values",
+        to_array1(py, &r.translation_singular_values),
+    )?;
+    Ok(d.into_any())
+}
+
+/// Registers the classes and functions on the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyIntrinsicsCalibration>()?;
+    m.add_function(wrap_pyfunction!(calibrate_intrinsics, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate_hand_eye, m)?)?;
+    Ok(())
+}
