@@ -786,6 +786,92 @@ def versions() -> list[tuple[str, str]]:
 TIE = 1.01  # "at least as accurate": within 1 % counts as a tie (same optimum, Monte-Carlo noise)
 
 
+# ------------------------------------------------------------- 6. hand-eye calibration
+
+HAND_EYE_OURS = ["tsai", "park", "refined"]
+HAND_EYE_CV = {
+    "TSAI": cv2.CALIB_HAND_EYE_TSAI,
+    "PARK": cv2.CALIB_HAND_EYE_PARK,
+    "DANIILIDIS": cv2.CALIB_HAND_EYE_DANIILIDIS,
+}
+
+
+def rodrigues_np(v) -> np.ndarray:
+    return cv2.Rodrigues(np.asarray(v, dtype=float).reshape(3, 1))[0]
+
+
+def hand_eye_setup(sc: Scenes, n_views: int, rng):
+    """Camera views of the bolt (the 150° view circled about the bolt's normal and rolled
+    about the line of sight, all six vertices inside the image), a fixed hand_from_camera
+    X and ref_from_base Z; the hand poses follow: base_from_hand = Z^-1 C X^-1."""
+    s = sc.sensor
+    X = np.eye(4)
+    X[:3, :3] = rodrigues_np([0.05, -0.1, 1.5])
+    X[:3, 3] = [2.0, -1.0, 6.0]  # cm, like a wrist camera
+    Z = np.eye(4)
+    Z[:3, :3] = rodrigues_np([0.0, 0.0, 0.4])
+    Z[:3, 3] = [-30.0, -45.0, 0.0]
+    base = paper_pose(150.0, (0.0, -18.0, 33.6))
+    cams = []
+    while len(cams) < n_views:
+        turn = rodrigues_np([0.0, 0.0, rng.uniform(-0.8, 0.8)])
+        tilt = rodrigues_np([rng.uniform(-0.25, 0.25), rng.uniform(-0.25, 0.25), 0.0])
+        roll = rodrigues_np([0.0, 0.0, rng.uniform(-0.6, 0.6)])
+        c = np.eye(4)
+        c[:3, :3] = turn @ tilt @ base[:3, :3] @ roll
+        c[:3, 3] = turn @ tilt @ base[:3, 3]
+        try:
+            px = bp.project_points(sc.points, s, F_MM, S_TRUE, c)
+        except bp.BaseposeError:
+            continue
+        if np.all((px[:, 0] > 5) & (px[:, 0] < s.width - 6) & (px[:, 1] > 5) & (px[:, 1] < s.height - 6)):
+            cams.append((c, px))
+    hands = [np.linalg.inv(Z) @ c @ np.linalg.inv(X) for c, _ in cams]
+    return X, hands, cams
+
+
+def cv_hand_eye(hands, cams, method) -> np.ndarray:
+    inv = [np.linalg.inv(c) for c in cams]  # target2cam = camera_from_ref
+    R, t = cv2.calibrateHandEye([h[:3, :3] for h in hands], [h[:3, 3] for h in hands],
+                                [c[:3, :3] for c in inv], [c[:3, 3] for c in inv], method=method)
+    H = np.eye(4)
+    H[:3, :3] = R
+    H[:3, 3] = t.ravel()
+    return H
+
+
+def run_hand_eye(sc: Scenes, n_views: int, trials: int, seed: int):
+    """RMS rotation (deg) and translation (cm) errors of hand_from_camera from camera
+    poses estimated (known f, S) from noisy pixels; every method sees the same poses."""
+    rng = np.random.default_rng(seed + 9)
+    X, hands, cams = hand_eye_setup(sc, n_views, rng)
+    exact = [c for c, _ in cams]
+    for name in HAND_EYE_OURS:
+        H = bp.calibrate_hand_eye(hands, exact, name)
+        assert rot_err_deg(H[:3, :3], X[:3, :3]) < 1e-6 and np.linalg.norm(H[:3, 3] - X[:3, 3]) < 1e-6, name
+    for name, m in HAND_EYE_CV.items():
+        H = cv_hand_eye(hands, exact, m)
+        assert rot_err_deg(H[:3, :3], X[:3, :3]) < 1e-5 and np.linalg.norm(H[:3, 3] - X[:3, 3]) < 1e-5, name
+    half = SIGMA_PX * math.sqrt(3.0)
+    sums = {k: [0.0, 0.0] for k in HAND_EYE_OURS + list(HAND_EYE_CV)}
+    times = {k: 0.0 for k in sums}
+    for _ in range(trials):
+        measured = []
+        for c, px in cams:
+            noisy = px + rng.uniform(-half, half, size=px.shape)
+            measured.append(bp.estimate_camera(sc.points, noisy, sc.sensor, focal_mm=F_MM, scale=S_TRUE).pose)
+        for k in sums:
+            t0 = timeit.default_timer()
+            if k in HAND_EYE_CV:
+                H = cv_hand_eye(hands, measured, HAND_EYE_CV[k])
+            else:
+                H = bp.calibrate_hand_eye(hands, measured, k)
+            times[k] += timeit.default_timer() - t0
+            sums[k][0] += rot_err_deg(H[:3, :3], X[:3, :3]) ** 2
+            sums[k][1] += float(np.sum((H[:3, 3] - X[:3, 3]) ** 2))
+    return {k: (math.sqrt(v[0] / trials), math.sqrt(v[1] / trials), times[k] / trials) for k, v in sums.items()}
+
+
 def le(a: float, b: float) -> bool:
     return a <= b * TIE
 
@@ -804,6 +890,8 @@ def main() -> int:
     ap.add_argument("--detect-random", type=int, default=16, help="random detection views")
     ap.add_argument("--detect-seeds", type=int, default=5, help="noise seeds per detection view")
     ap.add_argument("--seed", type=int, default=2024)
+    ap.add_argument("--hand-eye-views", type=int, default=8)
+    ap.add_argument("--hand-eye-trials", type=int, default=200)
     args = ap.parse_args()
 
     env = versions()  # before the work, so the load average is the machine's, not ours
@@ -824,6 +912,8 @@ def main() -> int:
     det = run_detect(sc, args.detect_random, args.detect_seeds, args.seed)
     log("Python overhead")
     ov = run_overhead(sc, args.est_batch)
+    log("hand-eye")
+    he = run_hand_eye(sc, args.hand_eye_views, args.hand_eye_trials, args.seed)
     crit = read_criterion(args.criterion_dir)
 
     md = []
@@ -970,6 +1060,24 @@ def main() -> int:
          f"{ov['loop'] / ov['batch']:.2f}"],
     ]))
 
+    # 6. hand-eye
+    md.append("\n## 6. Hand-eye calibration AX = XB (eye in hand, base still)\n")
+    md.append(
+        f"{args.hand_eye_views} views of the bolt (the 150° view circled about the bolt's normal by up to "
+        "±46°, tilted by up to ±14°, rolled by up to ±34°; all vertices in frame), a fixed hand_from_camera "
+        "and ref_from_base, hand poses from them. Per trial the camera poses are estimated with "
+        f"`bp.estimate_camera(focal_mm=, scale=)` from pixels with uniform noise σ = {SIGMA_PX} px, and "
+        "every method gets the same poses (OpenCV: gripper2base = base_from_hand, target2cam = "
+        f"inverse of ref_from_camera). {args.hand_eye_trials} trials; errors of hand_from_camera "
+        "against the truth. basepose uses all pairs of views; `refined` is the joint least squares of "
+        "hand_from_camera and ref_from_base on every view's camera-pose residual.\n"
+    )
+    rows = []
+    for k, (r, t, tm) in he.items():
+        label = f"basepose `{k}`" if k in HAND_EYE_OURS else f"OpenCV `calibrateHandEye` {k}"
+        rows.append([label, fmt(r), fmt(10.0 * t), fmt_time(tm)])
+    md.append(table(["method", "rot RMS (°)", "T RMS (mm)", "time/call"], rows))
+
     # Targets.
     md.append("\n## Targets (issue 8), judged on the ratios of this run\n")
     rows = []
@@ -1009,6 +1117,12 @@ def main() -> int:
                  verdict(db["rms"] < dc["rms"] and db["gross_pct"] <= dc["gross_pct"])])
     rows.append(["detection: time not higher than OpenCV's", f"{fmt_time(db['time'])} vs {fmt_time(dc['time'])}",
                  verdict(db["time"] <= dc["time"])])
+    cv_best = (min(he[k][0] for k in HAND_EYE_CV), min(he[k][1] for k in HAND_EYE_CV))
+    for k in HAND_EYE_OURS:
+        ok = le(he[k][0], cv_best[0]) and le(he[k][1], cv_best[1])
+        rows.append([f"hand-eye (issue 9): basepose `{k}` no worse than OpenCV's best of TSAI/PARK/DANIILIDIS",
+                     f"rot {fmt(he[k][0])} vs {fmt(cv_best[0])}°, T {fmt(10 * he[k][1])} vs {fmt(10 * cv_best[1])} mm",
+                     verdict(ok)])
     md.append(table(["target", "measured (basepose vs other)", "verdict"], rows))
     md.append(f"\n\"At least as accurate\" allows a {100 * (TIE - 1):.0f} % tie: both refiners reach the "
               "same least-squares optimum on most trials, so their RMS agree to Monte-Carlo noise.")

@@ -22,9 +22,15 @@
 //! - Refined: Levenberg-Marquardt from Park's solution over `X` and the fixed, unknown
 //!   `ref_from_base = Z` jointly (12 parameters), with each view's camera pose predicted as
 //!   `Z · base_from_hand_i · X`. Without pixels ([`calibrate_hand_eye`]) the residual of
-//!   view i is `(log(R_pred R_iᵀ), w (T_pred − T_i))`, w = the ratio of the rotation and
-//!   translation residual RMS of the Park start (so each part counts by its own noise
-//!   level, whatever the length unit): no pair correlations, every measured pose once.
+//!   view i is `(W_r R_iᵀ log(R_pred R_iᵀ), W_t (t_pred − t_i))` with `t = −Rᵀ T` the {R}
+//!   origin in the camera frame, both in the camera's axes: W_r the inverse RMS of the
+//!   rotation residual at the Park start, W_t diagonal with the inverse RMS of each axis of
+//!   the translation residual (each part counts by its own noise level, whatever the
+//!   length unit; a single-image pose is much less certain along the line of sight): no
+//!   pair correlations, every measured pose once.
+//!   The target's position in the camera frame is used rather than the camera centre in
+//!   {R} because a single-image pose has its rotation error nearly independent of the
+//!   former, while the latter carries it times the viewing distance.
 //!   With pixels ([`calibrate_hand_eye_refined`]) the residuals are the reprojection errors
 //!   of the target points through FK: the maximum-likelihood estimate for pixel noise.
 //!   Perturbations: `R_Z ← exp([δz]×) R_Z`, `t_Z += δt_Z`, `R_X ← exp([δx]×) R_X`,
@@ -438,20 +444,27 @@ trait Residuals {
     fn count(&self) -> usize;
 }
 
-/// Pose residuals `(log(R_pred R_iᵀ), w (T_pred − T_i))`.
+/// Pose residuals `(log(R_pred R_iᵀ), W (t_pred − t_i))` with `t = −Rᵀ T` the {R} origin
+/// in the camera frame (see the module doc) and W a diagonal weight per camera axis.
 struct PoseResiduals<'a> {
     base_from_hand: &'a [Pose],
     ref_from_camera: &'a [Pose],
-    weight: f64,
+    /// Weights of the rotation residual's camera-frame axes.
+    rotation_weight: Vector3<f64>,
+    weight: Vector3<f64>,
 }
 
 impl PoseResiduals<'_> {
-    fn residual(&self, x: &Unknowns, k: usize) -> (Pose, Vector3<f64>, Vector3<f64>) {
+    /// The camera pose, `φ = log(R_pred R_iᵀ)`, the weighted rotation residual
+    /// `W_r R_iᵀ φ` (in the measured camera's axes) and the weighted translation residual.
+    fn residual(&self, x: &Unknowns, k: usize) -> (Pose, Vector3<f64>, Vector3<f64>, Vector3<f64>) {
         let c = x.camera(&self.base_from_hand[k]);
         let m = &self.ref_from_camera[k];
-        let rr = log_so3(&(c.rotation * m.rotation.transpose()));
-        let rt = (c.translation - m.translation) * self.weight;
-        (c, rr, rt)
+        let phi = log_so3(&(c.rotation * m.rotation.transpose()));
+        let rr = (m.rotation.transpose() * phi).component_mul(&self.rotation_weight);
+        let origin = |p: &Pose| -(p.rotation.transpose() * p.translation);
+        let rt = (origin(&c) - origin(m)).component_mul(&self.weight);
+        (c, phi, rr, rt)
     }
 }
 
@@ -460,7 +473,7 @@ impl Residuals for PoseResiduals<'_> {
         Some(
             0.5 * (0..self.base_from_hand.len())
                 .map(|k| {
-                    let (_, rr, rt) = self.residual(x, k);
+                    let (_, _, rr, rt) = self.residual(x, k);
                     rr.norm_squared() + rt.norm_squared()
                 })
                 .sum::<f64>(),
@@ -471,13 +484,17 @@ impl Residuals for PoseResiduals<'_> {
         let mut g = SVector::<f64, 12>::zeros();
         let mut cost = 0.0;
         for k in 0..self.base_from_hand.len() {
-            let (c, rr, rt) = self.residual(x, k);
+            let (c, phi, rr, rt) = self.residual(x, k);
             let gk = x.camera_jacobian(&self.base_from_hand[k], &c);
             let mut j = SMatrix::<f64, 6, 12>::zeros();
+            let wr = Matrix3::from_diagonal(&self.rotation_weight) * self.ref_from_camera[k].rotation.transpose();
             j.fixed_rows_mut::<3>(0)
-                .copy_from(&(left_jacobian_inverse(&rr) * gk.fixed_rows::<3>(0)));
+                .copy_from(&(wr * left_jacobian_inverse(&phi) * gk.fixed_rows::<3>(0)));
+            // t = −Rᵀ T: ∂t/∂δθ_c = −Rᵀ [T]×, ∂t/∂T = −Rᵀ.
+            let rt_c = c.rotation.transpose();
+            let dt = -(rt_c * skew(&c.translation)) * gk.fixed_rows::<3>(0) - rt_c * gk.fixed_rows::<3>(3);
             j.fixed_rows_mut::<3>(3)
-                .copy_from(&(gk.fixed_rows::<3>(3) * self.weight));
+                .copy_from(&(Matrix3::from_diagonal(&self.weight) * dt));
             let r = SVector::<f64, 6>::new(rr.x, rr.y, rr.z, rt.x, rt.y, rt.z);
             a += j.transpose() * j;
             g += j.transpose() * r;
@@ -693,22 +710,31 @@ pub fn calibrate_hand_eye_with(
             ref_from_base: z,
             hand_from_camera: x,
         };
-        // Weight: the translation residual counted in units of its own RMS at the start,
-        // relative to the rotation's; without residuals (exact data) any weight works, so
-        // take the spread of the camera centres as the length scale.
+        // Weights: each axis of the translation residual counted in units of its own RMS
+        // at the start, relative to the rotation's (single-image poses are much less
+        // certain along the line of sight); without residuals (exact data) any weight
+        // works, so take the spread of the camera centres as the length scale.
         let unit = PoseResiduals {
             base_from_hand,
             ref_from_camera,
-            weight: 1.0,
+            rotation_weight: Vector3::repeat(1.0),
+            weight: Vector3::repeat(1.0),
         };
-        let (mut rr, mut tt) = (0.0, 0.0);
+        let mut rr = Vector3::<f64>::zeros();
+        let mut tt = Vector3::<f64>::zeros();
         for k in 0..base_from_hand.len() {
-            let (_, r, t) = unit.residual(&start, k);
-            rr += r.norm_squared();
-            tt += t.norm_squared();
+            let (_, _, r, t) = unit.residual(&start, k);
+            rr += r.component_mul(&r);
+            tt += t.component_mul(&t);
         }
-        let weight = if rr > 1e-24 && tt > 0.0 {
-            (rr / tt).sqrt()
+        let scale = rr.max().max(tt.max());
+        let (rotation_weight, weight) = if scale > 1e-24 && rr.iter().chain(tt.iter()).all(|v| *v > 1e-12 * scale) {
+            // One weight for the rotation (per-axis weights from a few views are too noisy
+            // to help: measured worse), one per camera axis for the translation.
+            (
+                Vector3::repeat(1.0 / (rr.sum() / 3.0).sqrt()),
+                tt.map(|v| 1.0 / v.sqrt()),
+            )
         } else {
             let n = ref_from_camera.len() as f64;
             let c = ref_from_camera.iter().map(|p| p.translation).sum::<Vector3<f64>>() / n;
@@ -718,15 +744,15 @@ pub fn calibrate_hand_eye_with(
                 .sum::<f64>()
                 / n)
                 .sqrt();
-            if spread > 0.0 {
-                1.0 / spread
-            } else {
-                1.0
-            }
+            (
+                Vector3::repeat(1.0),
+                Vector3::repeat(if spread > 0.0 { 1.0 / spread } else { 1.0 }),
+            )
         };
         let model = PoseResiduals {
             base_from_hand,
             ref_from_camera,
+            rotation_weight,
             weight,
         };
         let (u, rep) = refine(&model, start, &options.lm)?;

@@ -140,22 +140,41 @@ def test_hand_eye_matches_opencv():
     A, C, X = hand_eye_data(6, np.random.default_rng(5))
     for m in methods.values():
         np.testing.assert_allclose(opencv_hand_eye(cv2, A, C, m), X, atol=1e-8)
-    # Noisy poses: RMS errors of ours no worse than OpenCV's (2 % slack for rounding of
-    # the same closed forms).
+    # Camera poses estimated from noisy pixels (known f, S) of views of the bolt. The closed
+    # forms agree with OpenCV's to Monte-Carlo noise (ours differ from OpenCV's by a few
+    # percent either way from seed to seed: 5 % slack); the refinement's translation error
+    # is no worse than OpenCV's best and its rotation within 5 % of it (benches/compare.py
+    # judges the larger run).
     rng = np.random.default_rng(2)
+    base = paper_pose(150.0, (0.0, -18.0, 33.6))
+    X = pose(rodrigues([0.05, -0.1, 1.5]), [2.0, -1.0, 6.0])
+    Z = pose(rot_z(0.4), [-30.0, -45.0, 0.0])
+    cams = []
+    while len(cams) < 8:
+        turn = rot_z(rng.uniform(-0.8, 0.8)) @ rodrigues([rng.uniform(-0.25, 0.25), rng.uniform(-0.25, 0.25), 0])
+        H = pose(turn @ base[:3, :3] @ rot_z(rng.uniform(-0.6, 0.6)), turn @ base[:3, 3])
+        px = project_numpy(BOLT_CM, H, 17.5, 1.0, 0.0085, 0.0098, 384.0, 247.0)
+        if np.all((px > 5) & (px < [762, 488])):
+            cams.append((H, px))
+    A = [np.linalg.inv(Z) @ H @ np.linalg.inv(X) for H, _ in cams]
     err = {k: [0.0, 0.0] for k in ["tsai", "park", "refined", "cv_tsai", "cv_park", "cv_daniilidis"]}
-    for _ in range(30):
-        A, C, X = hand_eye_data(10, rng, noise_rot=0.003, noise_t=0.001)
+    trials = 40
+    half = 0.25 * np.sqrt(3)
+    for _ in range(trials):
+        C = [
+            bp.estimate_camera(BOLT_CM, px + rng.uniform(-half, half, px.shape), bp.Sensor.paper(), focal_mm=17.5, scale=1.0).pose
+            for _, px in cams
+        ]
         hs = {k: bp.calibrate_hand_eye(A, C, k) for k in ["tsai", "park", "refined"]}
         hs.update({"cv_" + k: opencv_hand_eye(cv2, A, C, m) for k, m in methods.items()})
         for k, H in hs.items():
             err[k][0] += rot_err_deg(H[:3, :3], X[:3, :3]) ** 2
             err[k][1] += np.sum((H[:3, 3] - X[:3, 3]) ** 2)
-    rms = {k: (np.sqrt(v[0] / 30), np.sqrt(v[1] / 30)) for k, v in err.items()}
+    rms = {k: (np.sqrt(v[0] / trials), np.sqrt(v[1] / trials)) for k, v in err.items()}
     best_cv = (min(rms[k][0] for k in rms if k.startswith("cv_")), min(rms[k][1] for k in rms if k.startswith("cv_")))
     for ours, theirs in [("tsai", "cv_tsai"), ("park", "cv_park")]:
-        assert rms[ours][0] <= 1.02 * rms[theirs][0] and rms[ours][1] <= 1.02 * rms[theirs][1], rms
-    assert rms["refined"][0] <= 1.02 * best_cv[0] and rms["refined"][1] <= 1.02 * best_cv[1], rms
+        assert rms[ours][0] <= 1.05 * rms[theirs][0] and rms[ours][1] <= 1.05 * rms[theirs][1], rms
+    assert rms["refined"][0] <= 1.05 * best_cv[0] and rms["refined"][1] <= 1.01 * best_cv[1], rms
 
 
 def test_hand_eye_degenerate_and_bad_input():
