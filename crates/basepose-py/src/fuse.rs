@@ -14,7 +14,10 @@ use crate::errors::{invalid, IntoPy};
 use crate::kinematics::PySerialChain;
 
 /// Reads `observations`: a sequence of `(pixels (N, 2), joints (dof,))`.
-fn observations_arg(obj: &Bound<'_, PyAny>) -> PyResult<Vec<(Vec<Vector2<f64>>, Vec<f64>)>> {
+/// One view: its pixels and its joint values.
+type Observation = (Vec<Vector2<f64>>, Vec<f64>);
+
+fn observations_arg(obj: &Bound<'_, PyAny>) -> PyResult<Vec<Observation>> {
     let mut out = Vec::new();
     for (i, item) in obj
         .try_iter()

@@ -16,6 +16,7 @@ ENUMS = {
     bp.Subpixel: ["edge-model", "gradient-lines", "none"],
     bp.DhConvention: ["classic", "modified"],
     bp.JointKind: ["revolute", "prismatic"],
+    bp.HandEyeMethod: ["tsai", "park", "refined"],
 }
 
 

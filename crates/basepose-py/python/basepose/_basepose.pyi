@@ -152,6 +152,25 @@ class JointKind:
 _JointKindArg = Union[JointKind, Literal["revolute", "prismatic"]]
 
 @final
+class HandEyeMethod:
+    """The hand-eye calibration method; ``str(member)`` is its name. Members equal (and hash like) their string names."""
+
+    TSAI: ClassVar["HandEyeMethod"]
+    PARK: ClassVar["HandEyeMethod"]
+    REFINED: ClassVar["HandEyeMethod"]
+    @property
+    def value(self) -> str: ...
+    @staticmethod
+    def from_name(name: Union["HandEyeMethod", str]) -> "HandEyeMethod": ...
+    @staticmethod
+    def members() -> List["HandEyeMethod"]: ...
+    def __eq__(self, other: object, /) -> bool: ...
+    def __ne__(self, other: object, /) -> bool: ...
+    def __hash__(self) -> int: ...
+
+_HandEyeMethodArg = Union[HandEyeMethod, Literal["tsai", "park", "refined"]]
+
+@final
 class Sensor:
     """Pixel grid: size, pitch dx, dy (mm/px), image centre (px)."""
 
@@ -471,3 +490,52 @@ def plan_views(
     seed: int = 1,
     distortion: Optional[_ArrayLike] = None,
 ) -> ViewPlan: ...
+
+@final
+class IntrinsicsCalibration:
+    """Shared intrinsics of several views, with a pose per view."""
+
+    @property
+    def focal_mm(self) -> float: ...
+    @property
+    def scale(self) -> float: ...
+    @property
+    def distortion(self) -> _FloatArray: ...
+    @property
+    def K(self) -> _FloatArray: ...
+    @property
+    def poses(self) -> List[_FloatArray]: ...
+    @property
+    def rms_px(self) -> _FloatArray: ...
+    @property
+    def rms_px_all(self) -> float: ...
+    @property
+    def covariance(self) -> Optional[_FloatArray]: ...
+    @property
+    def std(self) -> Optional[_FloatArray]: ...
+    @property
+    def parameter_names(self) -> List[str]: ...
+    @property
+    def sigma_px(self) -> Optional[float]: ...
+    @property
+    def unobservable(self) -> bool: ...
+    @property
+    def failed_starts(self) -> List[int]: ...
+    @property
+    def report(self) -> Dict[str, Any]: ...
+
+def calibrate_intrinsics(
+    views: Sequence[Tuple[_ArrayLike, _ArrayLike]],
+    sensor: Sensor,
+    *,
+    distortion: Union[None, _DistortionModelArg, _ArrayLike] = None,
+    sigma_px: Optional[float] = None,
+    max_iterations: Optional[int] = None,
+) -> IntrinsicsCalibration: ...
+def calibrate_hand_eye(
+    base_to_hand: Sequence[_ArrayLike],
+    camera_poses: Sequence[_ArrayLike],
+    method: Optional[_HandEyeMethodArg] = ...,
+    *,
+    full_output: bool = False,
+) -> Any: ...
