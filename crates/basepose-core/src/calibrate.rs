@@ -39,7 +39,7 @@
 use nalgebra::{Cholesky, DMatrix, DVector, Matrix6, SMatrix, SVector, Vector2, Vector3, Vector6};
 
 use crate::camera::{project_with_full_jacobian, Distortion, Intrinsics, Sensor};
-use crate::error::{check_positive, Error, Result};
+use crate::error::{Error, Result};
 use crate::lines::{validate_correspondences, LineOptions};
 use crate::pose::Pose;
 use crate::refine::{estimate_camera, DistortionMode, EstimateOptions, LmOptions, LmReport, StartKind, StopReason};
@@ -572,7 +572,7 @@ pub fn calibrate_intrinsics(
         });
     }
     if let Some(s) = options.sigma_px {
-        check_positive("sigma_px", s)?;
+        crate::error::check_sigma_px(s)?;
     }
     options.lm.validate()?;
     let in_view = |row: usize| {

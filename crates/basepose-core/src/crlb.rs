@@ -39,7 +39,7 @@ pub fn crlb(
     sigma_px: f64,
     fix_intrinsics: bool,
 ) -> Result<DMatrix<f64>> {
-    check_positive("sigma_px", sigma_px)?;
+    crate::error::check_sigma_px(sigma_px)?;
     check_positive("focal_mm", intrinsics.focal_mm)?;
     check_positive("scale", intrinsics.scale)?;
     check_finite("object_points", object_points.iter().flat_map(|p| p.iter()))?;

@@ -298,6 +298,23 @@ pub(crate) fn check_finite<'a>(argument: &'static str, values: impl IntoIterator
 }
 
 /// Checks that a scalar is finite and strictly positive.
+/// The largest pixel noise σ accepted: beyond any sensor's size, and small enough that
+/// σ² times an information inverse stays finite.
+pub const MAX_SIGMA_PX: f64 = 1e6;
+
+/// A pixel noise σ: finite, > 0 and at most [`MAX_SIGMA_PX`].
+pub(crate) fn check_sigma_px(value: f64) -> Result<()> {
+    check_positive("sigma_px", value)?;
+    if value > MAX_SIGMA_PX {
+        return Err(Error::InvalidValue {
+            argument: "sigma_px",
+            value,
+            reason: "must be at most MAX_SIGMA_PX (1e6 px)",
+        });
+    }
+    Ok(())
+}
+
 pub(crate) fn check_positive(argument: &'static str, value: f64) -> Result<()> {
     if !value.is_finite() || value <= 0.0 {
         return Err(Error::InvalidValue {

@@ -400,7 +400,7 @@ where
         check_positive("scale", s)?;
     }
     if let Some(s) = options.sigma_px {
-        check_positive("sigma_px", s)?;
+        crate::error::check_sigma_px(s)?;
     }
     check_finite("distortion", options.distortion.to_opencv().iter())?;
     options.lm.validate()?;

@@ -14,7 +14,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use crate::crlb::{crlb, PrecisionSummary};
-use crate::error::{check_positive, Error, Result};
+use crate::error::{Error, Result};
 use crate::lines::{solve_lines, CameraEstimate};
 use crate::refine::{estimate_camera, refine_camera, EstimateOptions};
 use crate::rotation::{log_so3, rotation_angle};
@@ -182,7 +182,7 @@ pub fn sweep(scene: &Scene, sigmas: &[f64], options: &SweepOptions) -> Result<Ve
     let mut rows = Vec::with_capacity(sigmas.len());
     let mut rng = SceneRng::new(options.seed);
     for &sigma in sigmas {
-        check_positive("sigma_px", sigma)?;
+        crate::error::check_sigma_px(sigma)?;
         if options.estimate.sigma_px.is_none() {
             est_opts.sigma_px = Some(sigma);
         }

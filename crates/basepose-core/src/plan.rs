@@ -277,6 +277,15 @@ fn better(a: (f64, f64), b: (f64, f64)) -> bool {
     a.0 == b.0 && a.1 < b.1
 }
 
+/// Second-to-first principal extent of the target below which it counts as collinear.
+const COLLINEAR_RATIO: f64 = 1e-6;
+
+/// The most views a plan may ask for.
+pub const MAX_VIEWS: usize = 64;
+
+/// The most random configurations a plan may sample.
+pub const MAX_SAMPLES: usize = 1_000_000;
+
 /// The k arm configurations (within limits, the whole target in view) that minimise the
 /// predicted planar base uncertainty of the fused estimate, by the Cramér-Rao bound
 /// (module doc), and the prediction for the current view `joints_now`. Lengths: target
@@ -299,14 +308,22 @@ pub fn plan_views(
 ) -> Result<ViewPlan> {
     check_positive("focal_mm", options.focal_mm)?;
     check_positive("scale", options.scale)?;
-    check_positive("sigma_px", options.sigma_px)?;
+    crate::error::check_sigma_px(options.sigma_px)?;
     check_positive("min_step", options.min_step)?;
     check_finite("distortion", options.distortion.to_opencv().iter())?;
-    if options.k == 0 {
+    if options.k == 0 || options.k > MAX_VIEWS {
         return Err(Error::InvalidValue {
             argument: "k",
-            value: 0.0,
-            reason: "must be >= 1",
+            value: options.k as f64,
+            reason: "must be between 1 and MAX_VIEWS (64)",
+        });
+    }
+    if options.samples > MAX_SAMPLES {
+        // Each sample is a Fisher-information evaluation held in memory.
+        return Err(Error::InvalidValue {
+            argument: "samples",
+            value: options.samples as f64,
+            reason: "must be at most MAX_SAMPLES (1,000,000)",
         });
     }
     if !(options.margin_px.is_finite() && options.margin_px >= 0.0) {
@@ -331,6 +348,17 @@ pub fn plan_views(
             need: 3,
             got: target_points.len(),
             hint: "; the pose of the target needs at least 3 points",
+        });
+    }
+    check_finite("target_points", target_points.iter().flat_map(|p| p.iter()))?;
+    // Coincident or collinear points determine no pose: no view can be planned for them.
+    let (_, extent, _) = crate::lines::principal_axes(target_points);
+    let ratio = if extent[0] > 0.0 { extent[1] / extent[0] } else { 0.0 };
+    if !(ratio > COLLINEAR_RATIO) {
+        return Err(Error::Collinear {
+            argument: "target_points",
+            ratio,
+            threshold: COLLINEAR_RATIO,
         });
     }
     check_finite("target_points", target_points.iter().flat_map(|p| p.iter()))?;
@@ -388,6 +416,11 @@ pub fn plan_views(
     } else {
         (None, None)
     };
+    // A current view whose information is singular has no finite prediction: reported as
+    // none rather than as an infinite std.
+    let finite3 = |s: &(f64, f64, f64)| s.0.is_finite() && s.1.is_finite() && s.2.is_finite();
+    let current_std = current_std.filter(finite3);
+    let current_objective = current_objective.filter(|o| o.is_finite());
     let mut chosen: Vec<Vec<f64>> = Vec::with_capacity(options.k);
     let mut prior = Info::zeros();
     for _ in 0..options.k {
@@ -410,10 +443,14 @@ pub fn plan_views(
             }
         }
     }
-    let predicted_covariance = planner.planar_cov(&prior).ok_or_else(|| Error::Degenerate {
+    let singular = || Error::Degenerate {
         what: "view planning",
-        reason: "the information of the planned views is singular".into(),
-    })?;
+        reason: "the information of the planned views is singular (do the target points determine a pose?)".into(),
+    };
+    let predicted_covariance = planner.planar_cov(&prior).ok_or_else(singular)?;
+    if !(finite3(&std3(&predicted_covariance)) && planner.objective(&prior).is_finite()) {
+        return Err(singular());
+    }
     Ok(ViewPlan {
         joints: chosen,
         predicted_std: std3(&predicted_covariance),
@@ -695,5 +732,42 @@ mod tests {
             ),
             Err(Error::InvalidValue { argument: "k", .. })
         ));
+        for (k, samples, arg) in [(MAX_VIEWS + 1, 200, "k"), (1, MAX_SAMPLES + 1, "samples")] {
+            let e = plan(
+                &s,
+                &PlanOptions {
+                    k,
+                    samples,
+                    ..paper_options()
+                },
+            );
+            assert!(
+                matches!(e, Err(Error::InvalidValue { argument, .. }) if argument == arg),
+                "{e:?}"
+            );
+        }
+        // Coincident target points determine no pose: an error, never an infinite std.
+        let e = plan_views(
+            &[nalgebra::Vector3::zeros(); 6],
+            &s.view.sensor,
+            &s.chain,
+            &s.hand_from_camera,
+            &s.ref_from_base,
+            &s.joints,
+            &PlanOptions {
+                samples: 200,
+                ..paper_options()
+            },
+        );
+        assert!(
+            matches!(
+                e,
+                Err(Error::Collinear {
+                    argument: "target_points",
+                    ..
+                })
+            ),
+            "{e:?}"
+        );
     }
 }

@@ -312,7 +312,7 @@ impl EstimateOptions {
             check_positive("scale", s)?;
         }
         if let Some(s) = self.sigma_px {
-            check_positive("sigma_px", s)?;
+            crate::error::check_sigma_px(s)?;
         }
         if let DistortionMode::Given(d) = self.distortion {
             crate::error::check_finite("distortion", d.to_opencv().iter())?;
@@ -1894,6 +1894,21 @@ mod tests {
     fn bad_options_and_non_convergence_are_errors() {
         let sc = Scene::paper_150().unwrap();
         let run = |o: EstimateOptions| estimate_camera(&sc.points, &sc.pixels, &sc.sensor, &o);
+        // A σ so large that σ²(JᵀJ)⁻¹ would overflow is rejected, not turned into inf.
+        let e = run(EstimateOptions {
+            sigma_px: Some(1e300),
+            ..Default::default()
+        });
+        assert!(
+            matches!(
+                e,
+                Err(Error::InvalidValue {
+                    argument: "sigma_px",
+                    ..
+                })
+            ),
+            "{e:?}"
+        );
         for v in [0.0, -0.25, f64::NAN, f64::INFINITY] {
             let e = run(EstimateOptions {
                 sigma_px: Some(v),

@@ -57,6 +57,30 @@ DH_ROWS = [
     {"a": 0.3, "alpha": 0.0, "d": 0.0, "theta": 0.1, "kind": "prismatic"},
 ]
 
+# Several views of the bolt (in metres) by the youBot arm with the base still, for the
+# multi-view calls: the paper's configuration and nearby ones with the bolt in view.
+HAND = ROBOT["hand_from_camera"]
+Q_PAPER = np.array([1.9072086848903205, 0.9930129324664889, -3.3183892711532783, 0.11618513816548845, 3.254840359012415])
+BASE = np.eye(4)
+BASE[:2, :2] = [[np.cos(-2.9983641795714817), -np.sin(-2.9983641795714817)], [np.sin(-2.9983641795714817), np.cos(-2.9983641795714817)]]
+BASE[:2, 3] = [0.09014468484287141, -0.38048536086517165]
+POINTS_M = BOLT_CM / 100.0
+Q_VIEWS = [Q_PAPER + d for d in (np.zeros(5), [0.1, 0, 0, 0, 0.3], [0, 0.06, 0, 0, -0.3], [-0.1, 0, 0.05, 0.08, 0])]
+CAMERAS = [BASE @ CHAIN.fk(q) @ HAND for q in Q_VIEWS]
+VIEW_PX = [bp.project_points(POINTS_M, SENSOR, 17.5, 1.0, c) for c in CAMERAS]
+OBSERVATIONS = list(zip(VIEW_PX, Q_VIEWS))
+CAL_VIEWS = [(POINTS_M, px) for px in VIEW_PX]
+ENUM_NAMES = {
+    "LineMethod": "paper",
+    "Loss": "huber",
+    "DistortionModel": "radial",
+    "Polarity": "dark",
+    "Subpixel": "none",
+    "DhConvention": "modified",
+    "JointKind": "prismatic",
+    "HandEyeMethod": "park",
+}
+
 # name -> (callable, positional args, keyword args): one valid call of every public name.
 CALLS = {
     "Sensor": (bp.Sensor, (768, 494, 0.0085, 0.0098), {"cx": 384.0, "cy": 247.0}),
@@ -115,7 +139,27 @@ CALLS = {
     "detect_hexagon": (bp.detect_hexagon, (IMAGE,), {"polarity": "auto", "return_report": True}),
     "detect_hexagon_batch": (bp.detect_hexagon_batch, ([IMAGE, IMAGE],), {"subpixel": "edge-model"}),
     "decode_image_bytes": (bp.decode_image_bytes, (PNG_BYTES,), {}),
+    "locate_base_multi": (
+        bp.locate_base_multi,
+        (POINTS_M, OBSERVATIONS, SENSOR, CHAIN, HAND),
+        {"sigma_px": 0.25, "joint_sigma": 1e-3, "commanded": BASE},
+    ),
+    "plan_views": (
+        bp.plan_views,
+        (POINTS_M, SENSOR, CHAIN, HAND, BASE, Q_PAPER),
+        {"focal_mm": 17.5, "scale": 1.0, "sigma_px": 0.25, "k": 1, "samples": 300},
+    ),
+    "calibrate_intrinsics": (bp.calibrate_intrinsics, (CAL_VIEWS, SENSOR), {"sigma_px": 0.25}),
+    "calibrate_hand_eye": (
+        bp.calibrate_hand_eye,
+        ([CHAIN.fk(q) for q in Q_VIEWS], CAMERAS),
+        {"method": "park", "full_output": True},
+    ),
 }
+for _enum, _name in ENUM_NAMES.items():
+    _cls = getattr(bp, _enum)
+    CALLS[f"{_enum}.from_name"] = (_cls.from_name, (_name,), {})
+    CALLS[f"{_enum}.members"] = (_cls.members, (), {})
 if LOCATOR is not None:
     CALLS.update(
         {
@@ -129,7 +173,16 @@ if LOCATOR is not None:
 # by calls (their properties are read from every result, see `finite`) and SerialChain,
 # which has no constructor (its static constructors are in CALLS). Exception classes are
 # skipped by `public_names`.
-NOT_CALLED = {"__version__", "CameraEstimate", "Location", "SerialChain"}
+# The enum classes have no constructor either (their members are class attributes).
+NOT_CALLED = {
+    "__version__",
+    "CameraEstimate",
+    "Location",
+    "SerialChain",
+    "BaseEstimate",
+    "ViewPlan",
+    "IntrinsicsCalibration",
+} | set(ENUM_NAMES)
 
 
 def public_names():
@@ -177,7 +230,7 @@ def finite(out, depth=0):
     elif isinstance(out, dict):
         for o in out.values():
             finite(o, depth + 1)
-    elif isinstance(out, (bp.CameraEstimate, bp.Location)):
+    elif isinstance(out, (bp.CameraEstimate, bp.Location, bp.BaseEstimate, bp.ViewPlan, bp.IntrinsicsCalibration)):
         for name in dir(type(out)):
             if name in MAY_BE_INFINITE:
                 v = getattr(out, name)
