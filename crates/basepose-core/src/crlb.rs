@@ -18,7 +18,7 @@
 use nalgebra::{DMatrix, Vector3};
 
 use crate::camera::{project_with_full_jacobian, Intrinsics, Sensor, FULL_PARAMETERS};
-use crate::error::{check_finite, check_positive, Error, Result};
+use crate::error::{check_finite, check_limit, check_positive, Error, Result};
 use crate::pose::Pose;
 use crate::refine::unit_covariance;
 use crate::rotation::check_rotation;
@@ -42,6 +42,12 @@ pub fn crlb(
     check_positive("sigma_px", sigma_px)?;
     check_positive("focal_mm", intrinsics.focal_mm)?;
     check_positive("scale", intrinsics.scale)?;
+    check_limit(
+        "object_points",
+        object_points.len() as u64,
+        crate::lines::MAX_POINTS as u64,
+        "",
+    )?;
     check_finite("object_points", object_points.iter().flat_map(|p| p.iter()))?;
     check_finite(
         "ref_from_camera",

@@ -257,6 +257,19 @@ pub enum Error {
         #[source]
         error: Box<Error>,
     },
+    /// An input over a size limit (image pixels, joints, points, clutter shapes): refused
+    /// before it exhausts memory or time.
+    #[error("{what} = {value} exceeds the limit of {limit}{how}")]
+    TooLarge {
+        /// What was counted, e.g. "image pixels (width × height)".
+        what: &'static str,
+        /// The count given.
+        value: u64,
+        /// The largest count accepted.
+        limit: u64,
+        /// How to raise the limit (e.g. "; raise DetectOptions::max_pixels"), or empty.
+        how: &'static str,
+    },
 }
 
 impl Error {
@@ -272,7 +285,8 @@ impl Error {
             | Error::NotRigid { .. }
             | Error::ImageDecode { .. }
             | Error::JointCount { .. }
-            | Error::JointLimit { .. } => ErrorKind::InvalidInput,
+            | Error::JointLimit { .. }
+            | Error::TooLarge { .. } => ErrorKind::InvalidInput,
             Error::DuplicatePoints { .. }
             | Error::Collinear { .. }
             | Error::RankDeficient { .. }
@@ -293,6 +307,19 @@ pub(crate) fn check_finite<'a>(argument: &'static str, values: impl IntoIterator
         if !value.is_finite() {
             return Err(Error::NonFinite { argument, index, value });
         }
+    }
+    Ok(())
+}
+
+/// Checks a count against its limit ([`Error::TooLarge`] names both).
+pub(crate) fn check_limit(what: &'static str, value: u64, limit: u64, how: &'static str) -> Result<()> {
+    if value > limit {
+        return Err(Error::TooLarge {
+            what,
+            value,
+            limit,
+            how,
+        });
     }
     Ok(())
 }

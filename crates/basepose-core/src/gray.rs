@@ -8,7 +8,12 @@
 
 use std::path::Path;
 
-use crate::error::{Error, Result};
+use crate::error::{check_limit, Error, Result};
+
+/// The default largest image accepted by decoding, detection and rendering: 64 Mpx
+/// (64 × 2²⁰ pixels, e.g. 8192 × 8192; 64 MiB as 8-bit gray). A PNG header can claim
+/// 4 Gpx in a few bytes; the limit stops that before any allocation.
+pub const DEFAULT_MAX_PIXELS: u64 = 64 << 20;
 
 /// An 8-bit grayscale image, row-major: the value of pixel (column c, row r) is
 /// `data[r * width + c]`.
@@ -47,7 +52,7 @@ impl GrayImage {
 
     /// Checks that the buffer matches the size and that neither side is zero.
     pub fn check_shape(&self) -> Result<()> {
-        let expected = self.width as usize * self.height as usize;
+        let expected = (u64::from(self.width) * u64::from(self.height)) as usize;
         if self.width == 0 || self.height == 0 {
             return Err(Error::BadShape {
                 argument: "image".into(),
@@ -97,31 +102,82 @@ impl GrayImage {
 /// # Errors
 /// [`Error::ImageDecode`] for unknown, corrupt or truncated data; [`Error::BadShape`] for
 /// an image with a zero side.
+/// [`Error::TooLarge`] for an image over [`DEFAULT_MAX_PIXELS`] (see
+/// [`decode_image_limited`]).
 pub fn decode_image(bytes: &[u8]) -> Result<GrayImage> {
-    decode_named(bytes, "<bytes>")
+    decode_named(bytes, "<bytes>", DEFAULT_MAX_PIXELS)
+}
+
+/// [`decode_image`] with another pixel limit: the size in the header is checked against
+/// `max_pixels` before the pixels are decoded, and the decoder's allocations are capped
+/// to match (16-bit RGBA is 8 bytes a pixel).
+///
+/// # Errors
+/// As [`decode_image`]; [`Error::TooLarge`] when width × height exceeds `max_pixels`.
+pub fn decode_image_limited(bytes: &[u8], max_pixels: u64) -> Result<GrayImage> {
+    decode_named(bytes, "<bytes>", max_pixels)
 }
 
 /// Reads and decodes an image file (see [`decode_image`]); errors name the file.
 pub fn read_image(path: &Path) -> Result<GrayImage> {
+    read_image_limited(path, DEFAULT_MAX_PIXELS)
+}
+
+/// [`read_image`] with another pixel limit (see [`decode_image_limited`]).
+pub fn read_image_limited(path: &Path, max_pixels: u64) -> Result<GrayImage> {
     let name = path.display().to_string();
     let bytes = std::fs::read(path).map_err(|e| Error::ImageDecode {
         source_name: name.clone(),
         message: e.to_string(),
     })?;
-    decode_named(&bytes, &name)
+    decode_named(&bytes, &name, max_pixels)
 }
 
-fn decode_named(bytes: &[u8], name: &str) -> Result<GrayImage> {
+/// Checks an image size against a pixel limit without allocating anything.
+pub(crate) fn check_image_size(width: u32, height: u32, max_pixels: u64, how: &'static str) -> Result<()> {
+    check_limit(
+        "image pixels (width × height)",
+        u64::from(width) * u64::from(height),
+        max_pixels,
+        how,
+    )
+}
+
+fn decode_named(bytes: &[u8], name: &str, max_pixels: u64) -> Result<GrayImage> {
     if bytes.is_empty() {
         return Err(Error::ImageDecode {
             source_name: name.into(),
             message: "no data (0 bytes)".into(),
         });
     }
-    let dynamic = image::load_from_memory(bytes).map_err(|e| Error::ImageDecode {
+    let decode_error = |e: image::ImageError| Error::ImageDecode {
         source_name: name.into(),
         message: e.to_string(),
-    })?;
+    };
+    let reader = || {
+        image::ImageReader::new(std::io::Cursor::new(bytes))
+            .with_guessed_format()
+            .map_err(|e| Error::ImageDecode {
+                source_name: name.into(),
+                message: e.to_string(),
+            })
+    };
+    let (width, height) = reader()?.into_dimensions().map_err(decode_error)?;
+    check_image_size(
+        width,
+        height,
+        max_pixels,
+        "; use decode_image_limited / read_image_limited",
+    )?;
+    let mut limited = reader()?;
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(width);
+    limits.max_image_height = Some(height);
+    // The decoded buffer (up to 8 bytes a pixel) and the gray copy, with slack for the
+    // decoders' own buffers.
+    limits.max_alloc = Some(max_pixels.saturating_mul(8).saturating_add(64 << 20));
+    limited.limits(limits);
+    let dynamic = limited.decode().map_err(decode_error)?;
     let luma = dynamic.to_luma8();
     let (width, height) = luma.dimensions();
     GrayImage::new(width, height, luma.into_raw())

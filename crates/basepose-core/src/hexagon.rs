@@ -102,6 +102,9 @@ pub struct DetectOptions {
     pub corner_margin_px: f64,
     /// Gauss-Newton iterations per side and pass.
     pub max_iterations: usize,
+    /// Largest image (width × height) searched; bigger ones are refused with
+    /// [`Error::TooLarge`] (default [`DEFAULT_MAX_PIXELS`](crate::gray::DEFAULT_MAX_PIXELS), 64 Mpx).
+    pub max_pixels: u64,
 }
 
 impl Default for DetectOptions {
@@ -115,6 +118,7 @@ impl Default for DetectOptions {
             subpixel: Subpixel::EdgeModel,
             corner_margin_px: 0.5,
             max_iterations: 8,
+            max_pixels: crate::gray::DEFAULT_MAX_PIXELS,
         }
     }
 }
@@ -176,8 +180,15 @@ pub struct Detection {
 /// [`Error::InvalidValue`] for bad options or an empty ROI, [`Error::NotFound`] when no
 /// blob scores as a hexagon (the message gives the best candidate's score),
 /// [`Error::Clipped`] when the best target-like blob touches the image (or ROI) border,
-/// [`Error::NotConverged`] when the sub-pixel fit of a side fails.
+/// [`Error::NotConverged`] when the sub-pixel fit of a side fails, [`Error::TooLarge`]
+/// for an image over `options.max_pixels`.
 pub fn detect_hexagon(image: &GrayImage, options: &DetectOptions) -> Result<Detection> {
+    crate::gray::check_image_size(
+        image.width,
+        image.height,
+        options.max_pixels,
+        "; raise DetectOptions::max_pixels",
+    )?;
     image.check_shape()?;
     validate_options(options)?;
     let roi = clip_roi(image, options.roi)?;

@@ -55,12 +55,19 @@ use std::path::Path;
 use nalgebra::{ArrayStorage, Matrix3, Matrix6xX, Unit, Vector3};
 use rayon::prelude::*;
 
-use crate::error::{Error, Result};
+use crate::error::{check_limit, Error, Result};
 use crate::pose::Pose;
 use crate::rotation::{self, rot_x, rot_z};
 
 /// Batches with at least this many configurations are computed in parallel.
 const PARALLEL_MIN_ROWS: usize = 4096;
+
+/// The most moving joints a chain may have (URDF or DH); the arms this serves have 5–7.
+/// A longer chain is refused with [`Error::TooLarge`] rather than built.
+pub const MAX_JOINTS: usize = 64;
+
+/// The most joints (fixed ones included) on the path from base to tip of a URDF chain.
+pub const MAX_PATH_JOINTS: usize = 1024;
 
 /// The kind of a moving joint.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -485,6 +492,8 @@ fn vec3(v: &urdf_rs::Vec3) -> Vector3<f64> {
 impl SerialChain {
     /// A chain from a URDF document held in a string, between the links `base_link` and
     /// `tip_link` (the tip must be below the base). Errors name `"<string>"` as the source.
+    /// A path with more than [`MAX_JOINTS`] moving or [`MAX_PATH_JOINTS`] joints in all is
+    /// refused with [`Error::TooLarge`].
     pub fn from_urdf_str(xml: &str, base_link: &str, tip_link: &str) -> Result<Self> {
         Self::from_urdf_named(xml, "<string>", base_link, tip_link)
     }
@@ -515,6 +524,12 @@ impl SerialChain {
             parse_error(source_name, format!("malformed URDF: {e}{place}"))
         })?;
         let path = urdf_path(&robot, source_name, base_link, tip_link)?;
+        check_limit("joints on the URDF path", path.len() as u64, MAX_PATH_JOINTS as u64, "")?;
+        let moving = path
+            .iter()
+            .filter(|p| !matches!(p.joint.joint_type, urdf_rs::JointType::Fixed))
+            .count();
+        check_limit("moving joints in the chain", moving as u64, MAX_JOINTS as u64, "")?;
 
         let mut chain = SerialChain::empty(base_link);
         for PathJoint { joint } in path {
@@ -593,8 +608,10 @@ impl SerialChain {
     /// row is named.
     ///
     /// Fails on a non-finite `a`, `alpha`, `d` or `theta`, NaN limits, or `lower > upper`,
-    /// as [`Error::InRow`] naming the row.
+    /// as [`Error::InRow`] naming the row; [`Error::TooLarge`] for more than
+    /// [`MAX_JOINTS`] rows.
     pub fn from_dh(rows: &[DhRow], convention: DhConvention) -> Result<Self> {
+        check_limit("DH rows (joints)", rows.len() as u64, MAX_JOINTS as u64, "")?;
         let mut chain = SerialChain::empty("frame_0");
         for (i, row) in rows.iter().enumerate() {
             row.check().map_err(|e| Error::InRow {

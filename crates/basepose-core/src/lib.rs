@@ -16,12 +16,27 @@
 //! [`crlb`](mod@crlb) (Cramér-Rao bound), [`render`] and [`hexagon`] (synthetic images and
 //! sub-pixel detection), [`scene`] (synthetic scenes for tests, benches and the demo).
 #![deny(missing_docs)]
+// Caller data must never abort the process (issue #10): tests may unwrap, library code may not.
+#![cfg_attr(
+    not(test),
+    deny(
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::panic,
+        clippy::unreachable,
+        clippy::todo,
+        clippy::unimplemented
+    )
+)]
 
 pub mod base;
 pub mod camera;
 pub mod config;
 pub mod crlb;
 pub mod error;
+// The fuzz targets' bodies (fuzz/ and tests/fuzz_seeds.rs); not part of the API.
+#[doc(hidden)]
+pub mod fuzzing;
 pub mod gray;
 pub mod hexagon;
 pub mod interop;
@@ -40,7 +55,7 @@ pub use base::{locate_base, out_of_plane, planar_correction, planar_pose, pose_f
 pub use camera::{Distortion, Intrinsics, Sensor};
 pub use crlb::{crlb, PrecisionSummary};
 pub use error::{Error, ErrorKind, Result};
-pub use gray::{decode_image, read_image, GrayImage};
+pub use gray::{decode_image, decode_image_limited, read_image, read_image_limited, GrayImage, DEFAULT_MAX_PIXELS};
 pub use hexagon::{
     detect_hexagon, lines_estimator, match_vertices, DetectOptions, Detection, DetectionReport, LabelFit, Labelling,
     MatchOptions, Roi, SideFit, Subpixel, VertexMatch,

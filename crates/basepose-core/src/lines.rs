@@ -26,12 +26,21 @@
 use nalgebra::{DMatrix, Matrix3, SMatrix, SymmetricEigen, Vector2, Vector3};
 
 use crate::camera::{project_points, project_with_jacobian, Intrinsics, Sensor};
-use crate::error::{check_finite, Error, Result};
+use crate::error::{check_finite, check_limit, Error, Result};
 use crate::pose::Pose;
 use crate::rotation::nearest_rotation;
 
 /// Minimum number of points for the line-plane solver (SPEC §3.1).
 pub const MIN_POINTS: usize = 6;
+
+/// The most points any solver accepts (pose, refinement, Cramér-Rao bound): beyond this
+/// the O(N²) input checks alone take seconds. The pairwise line-plane solver has its own,
+/// lower and configurable limit, [`LineOptions::max_points`].
+pub const MAX_POINTS: usize = 100_000;
+
+/// Default of [`LineOptions::max_points`]: N points give N(N−1)/2 constraint rows (48
+/// bytes each), so 2,000 points are 2 million rows, ~96 MB.
+pub const DEFAULT_MAX_LINE_POINTS: usize = 2_000;
 
 /// Largest accepted |coordinate| of a target point: any length unit from µm to km fits,
 /// while squares of the coordinates stay far from overflow.
@@ -119,6 +128,9 @@ pub struct LineOptions {
     /// Relative focal-length standard deviation per pixel of noise above which f and S
     /// are flagged as poorly determined.
     pub focal_flag_per_px: f64,
+    /// The most points accepted ([`Error::TooLarge`] beyond): the solver works on all
+    /// N(N−1)/2 pairs (default [`DEFAULT_MAX_LINE_POINTS`]; at most [`MAX_POINTS`]).
+    pub max_points: usize,
 }
 
 impl Default for LineOptions {
@@ -131,6 +143,7 @@ impl Default for LineOptions {
             paper_r5_threshold: 1e-3,
             critical_condition: 1e12,
             focal_flag_per_px: 0.1,
+            max_points: DEFAULT_MAX_LINE_POINTS,
         }
     }
 }
@@ -276,6 +289,7 @@ pub(crate) fn validate_correspondences_min(
             right_len: pixels.len(),
         });
     }
+    check_limit("points", points.len() as u64, MAX_POINTS as u64, "")?;
     if points.len() < min_points {
         return Err(Error::TooFewPoints {
             what,
@@ -571,13 +585,15 @@ pub fn observability(
 /// # Errors
 /// [`Error::TooFewPoints`], [`Error::LengthMismatch`], [`Error::NonFinite`],
 /// [`Error::DuplicatePoints`], [`Error::Collinear`], [`Error::RankDeficient`],
-/// [`Error::PaperFormSingular`], [`Error::BehindCamera`], [`Error::Degenerate`].
+/// [`Error::PaperFormSingular`], [`Error::BehindCamera`], [`Error::Degenerate`];
+/// [`Error::TooLarge`] for more than [`LineOptions::max_points`] points.
 pub fn solve_lines(
     object_points: &[Vector3<f64>],
     pixels: &[Vector2<f64>],
     sensor: &Sensor,
     options: &LineOptions,
 ) -> Result<CameraEstimate> {
+    check_line_points(object_points.len(), options)?;
     validate_correspondences(object_points, pixels, options.collinear_threshold)?;
     let lin = linear_solution(object_points, pixels, sensor, options)?;
     let rms_px = rms_reprojection(sensor, &lin.intrinsics, &lin.ref_from_camera, object_points, pixels)?;
@@ -625,12 +641,23 @@ pub(crate) struct LinearSolution {
 
 /// [`solve_lines`] on correspondences that were already validated, without the
 /// diagnostics (so the refinement's starts do not pay for them).
+/// The pairwise solver's own point limit ([`LineOptions::max_points`]).
+pub(crate) fn check_line_points(n: usize, options: &LineOptions) -> Result<()> {
+    check_limit(
+        "points for the pairwise line-plane solver",
+        n as u64,
+        options.max_points.min(MAX_POINTS) as u64,
+        "; raise LineOptions::max_points (at most MAX_POINTS) or use known intrinsics",
+    )
+}
+
 pub(crate) fn linear_solution(
     object_points: &[Vector3<f64>],
     pixels: &[Vector2<f64>],
     sensor: &Sensor,
     options: &LineOptions,
 ) -> Result<LinearSolution> {
+    check_line_points(object_points.len(), options)?;
     let mm: Vec<Vector2<f64>> = pixels.iter().map(|p| sensor.pixel_to_mm(p)).collect();
     // Normalise the sensor coordinates so the three entries of L are of one magnitude;
     // the focal length comes out in these units and is scaled back.

@@ -941,6 +941,8 @@ fn check_inputs(points: &[Vector3<f64>], pixels: &[Vector2<f64>], options: &Esti
             "; the plane-homography start needs 4 points",
         )?;
     } else {
+        // The linear starts work on all pairs: their limit first, before the O(N²) checks.
+        crate::lines::check_line_points(points.len(), &options.line)?;
         validate_correspondences(points, pixels, options.line.collinear_threshold)?;
     }
     let free: Vec<usize> = options

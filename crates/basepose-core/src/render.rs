@@ -24,7 +24,7 @@
 use nalgebra::{Vector2, Vector3};
 
 use crate::camera::{project_in_camera, Intrinsics, Sensor};
-use crate::error::{check_finite, Error, Result};
+use crate::error::{check_finite, check_limit, Error, Result};
 use crate::gray::GrayImage;
 use crate::pose::Pose;
 use crate::scene::SceneRng;
@@ -102,7 +102,15 @@ pub struct RenderOptions {
     pub clutter: usize,
     /// Seed of the noise and clutter.
     pub seed: u64,
+    /// Largest image (width × height) rendered; bigger sizes are refused with
+    /// [`Error::TooLarge`] before anything is allocated (default
+    /// [`DEFAULT_MAX_PIXELS`](crate::gray::DEFAULT_MAX_PIXELS), 64 Mpx: ~1 GiB of
+    /// coverage and level buffers at 8 bytes a pixel each).
+    pub max_pixels: u64,
 }
+
+/// The largest number of clutter shapes drawn ([`RenderOptions::clutter`]).
+pub const MAX_CLUTTER: usize = 10_000;
 
 impl Default for RenderOptions {
     fn default() -> Self {
@@ -117,6 +125,7 @@ impl Default for RenderOptions {
             polarity: Polarity::Bright,
             clutter: 0,
             seed: 0,
+            max_pixels: crate::gray::DEFAULT_MAX_PIXELS,
         }
     }
 }
@@ -165,7 +174,7 @@ impl RenderOptions {
                 });
             }
         }
-        Ok(())
+        check_limit("clutter shapes", self.clutter as u64, MAX_CLUTTER as u64, "")
     }
 
     /// (target level, surroundings level) after applying the polarity.
@@ -247,7 +256,8 @@ pub fn render_target(
 ///
 /// # Errors
 /// [`Error::BadShape`] for a zero size, [`Error::TooFewPoints`] for a polygon with fewer
-/// than 3 vertices, [`Error::NonFinite`], [`Error::InvalidValue`] for a bad option.
+/// than 3 vertices, [`Error::NonFinite`], [`Error::InvalidValue`] for a bad option,
+/// [`Error::TooLarge`] for more than `options.max_pixels` pixels or [`MAX_CLUTTER`] shapes.
 pub fn render_polygons(
     width: u32,
     height: u32,
@@ -255,13 +265,13 @@ pub fn render_polygons(
     options: &RenderOptions,
 ) -> Result<GrayImage> {
     options.validate()?;
-    GrayImage::filled(width, height, 0).check_shape()?;
+    check_size(width, height, options.max_pixels)?;
     let mut all: Vec<Vec<Vector2<f64>>> = polygons.to_vec();
     if options.clutter > 0 {
         let mut rng = SceneRng::new(options.seed ^ 0xC1u64.rotate_left(40));
         all.extend(clutter_shapes(&mut rng, width, height, polygons, options.clutter));
     }
-    let cov = coverage(width, height, &all, options.antialias)?;
+    let cov = coverage_within(width, height, &all, options.antialias, options.max_pixels)?;
     let (target, surround) = options.levels();
     let mut levels: Vec<f64> = cov.iter().map(|c| surround + (target - surround) * c).collect();
     if options.blur_sigma > 0.0 {
@@ -288,7 +298,17 @@ pub fn render_polygons(
 /// # Errors
 /// As [`render_polygons`].
 pub fn coverage(width: u32, height: u32, polygons: &[Vec<Vector2<f64>>], antialias: Antialias) -> Result<Vec<f64>> {
-    GrayImage::filled(width, height, 0).check_shape()?;
+    coverage_within(width, height, polygons, antialias, crate::gray::DEFAULT_MAX_PIXELS)
+}
+
+fn coverage_within(
+    width: u32,
+    height: u32,
+    polygons: &[Vec<Vector2<f64>>],
+    antialias: Antialias,
+    max_pixels: u64,
+) -> Result<Vec<f64>> {
+    check_size(width, height, max_pixels)?;
     for poly in polygons {
         if poly.len() < 3 {
             return Err(Error::TooFewPoints {
@@ -324,6 +344,18 @@ pub fn coverage(width: u32, height: u32, polygons: &[Vec<Vector2<f64>>], antiali
             Ok(supersampled_coverage(w, h, &oriented, k as usize))
         }
     }
+}
+
+/// A non-zero image size within `max_pixels`, checked without allocating.
+fn check_size(width: u32, height: u32, max_pixels: u64) -> Result<()> {
+    if width == 0 || height == 0 {
+        return Err(Error::BadShape {
+            argument: "image".into(),
+            expected: "width > 0 and height > 0".into(),
+            got: format!("{width}×{height} (width×height)"),
+        });
+    }
+    crate::gray::check_image_size(width, height, max_pixels, "; raise RenderOptions::max_pixels")
 }
 
 /// Shoelace sum / 2 in pixel coordinates (x right, y down): positive for polygons that

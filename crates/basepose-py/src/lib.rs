@@ -2,6 +2,19 @@
 //! `basepose-core` and converts results. One binding file per core module; this module
 //! only registers them.
 
+// Caller data must never abort the interpreter (issue #10): tests may unwrap, library code may not.
+#![cfg_attr(
+    not(test),
+    deny(
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::panic,
+        clippy::unreachable,
+        clippy::todo,
+        clippy::unimplemented
+    )
+)]
+
 mod camera;
 mod convert;
 mod errors;
