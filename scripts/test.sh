@@ -42,7 +42,7 @@ step "pytest"
 .venv/bin/python -m pytest -q crates/basepose-py/tests
 
 # Opt-in, needs nightly: BASEPOSE_FUZZ_SECONDS=30 scripts/test.sh fuzzes each target that
-# long (the seed corpora and fixed crashes always run in `cargo test`: tests/fuzz_seeds.rs).
+# long (the seed corpora and fixed crashes always run in `cargo test`: crates/basepose-core/tests/fuzz_seeds.rs).
 if [ -n "${BASEPOSE_FUZZ_SECONDS:-}" ]; then
   step "cargo fuzz: each target for ${BASEPOSE_FUZZ_SECONDS}s (scripts/fuzz.sh)"
   scripts/fuzz.sh "$BASEPOSE_FUZZ_SECONDS"

@@ -1,5 +1,5 @@
 //! The bodies of the fuzz targets (issue #10), shared by the cargo-fuzz crate in `fuzz/`
-//! (nightly, libFuzzer) and the stable regression test `tests/fuzz_seeds.rs`, which runs
+//! (nightly, libFuzzer) and the stable regression test `crates/basepose-core/tests/fuzz_seeds.rs`, which runs
 //! them over the committed seed corpora and every fixed crash file.
 //!
 //! Each body takes arbitrary bytes, decodes them into the arguments of one entry point

@@ -19,7 +19,8 @@ fn files(dir: &Path) -> Vec<PathBuf> {
 }
 
 fn run(kind: &str, expect_some: bool) {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz").join(kind);
+    // The fuzz crate sits at the repository root, two levels above this crate.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fuzz").join(kind);
     let mut total = 0;
     for (name, body) in basepose_core::fuzzing::TARGETS {
         let inputs = files(&root.join(name));
