@@ -14,6 +14,12 @@ use nalgebra::{Matrix2, Matrix3, SMatrix, Vector2, Vector3};
 use crate::error::{check_finite, check_positive, Error, Result};
 use crate::pose::Pose;
 
+/// Smallest accepted pixel pitch in mm (1 pm): far below any sensor, far above the
+/// subnormals that make f/dx overflow.
+pub const MIN_PITCH_MM: f64 = 1e-9;
+/// Largest accepted pixel pitch in mm (1 km).
+pub const MAX_PITCH_MM: f64 = 1e6;
+
 /// The pixel grid: size, pixel pitch and image centre.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sensor {
@@ -46,7 +52,8 @@ impl Sensor {
         )
     }
 
-    /// A sensor with an explicit image centre (in pixels).
+    /// A sensor with an explicit image centre (in pixels). The pitches must lie in
+    /// [`MIN_PITCH_MM`, `MAX_PITCH_MM`].
     pub fn with_centre(width: u32, height: u32, dx: f64, dy: f64, cx: f64, cy: f64) -> Result<Self> {
         if width == 0 {
             return Err(Error::InvalidValue {
@@ -64,6 +71,16 @@ impl Sensor {
         }
         check_positive("dx", dx)?;
         check_positive("dy", dy)?;
+        // f/dx must stay far from overflow (a subnormal pitch made it infinite).
+        for (argument, value) in [("dx", dx), ("dy", dy)] {
+            if !(MIN_PITCH_MM..=MAX_PITCH_MM).contains(&value) {
+                return Err(Error::InvalidValue {
+                    argument,
+                    value,
+                    reason: "pixel pitch must be in [1e-9, 1e6] mm",
+                });
+            }
+        }
         if !cx.is_finite() {
             return Err(Error::InvalidValue {
                 argument: "cx",

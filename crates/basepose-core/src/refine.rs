@@ -1070,6 +1070,18 @@ fn finish(
 ) -> Result<CameraEstimate> {
     let st = won.state;
     let (jtj, ss) = prob.normal_full(&st)?;
+    // An overflowing model (e.g. f/dx beyond f64 for a subnormal pixel pitch) gives an
+    // infinite cost and NaN normal equations: an error, never an Ok with NaN in it.
+    if !ss.is_finite() || jtj.iter().any(|v| !v.is_finite()) {
+        return Err(Error::Degenerate {
+            what: "estimate_camera",
+            reason: format!(
+                "the reprojection cost at the estimate is {ss:e} (not finite): the model overflows \
+                 for f = {} mm, S = {} with pixel pitch ({}, {}) mm",
+                st.intr.focal_mm, st.intr.scale, prob.sensor.dx, prob.sensor.dy
+            ),
+        });
+    }
     let n = prob.points.len();
     let p = estimated.iter().filter(|&&e| e).count();
     let dof = 2 * n - p.min(2 * n);
