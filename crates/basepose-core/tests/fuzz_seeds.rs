@@ -18,6 +18,8 @@ fn files(dir: &Path) -> Vec<PathBuf> {
     out
 }
 
+// Called from the tests below only: failing here fails them.
+#[allow(clippy::unwrap_used)]
 fn run(kind: &str, expect_some: bool) {
     // The fuzz crate sits at the repository root, two levels above this crate.
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fuzz").join(kind);
