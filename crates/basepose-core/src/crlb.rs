@@ -28,7 +28,8 @@ use crate::rotation::check_rotation;
 /// model and treated as known.
 ///
 /// # Errors
-/// [`Error::InvalidValue`] for `sigma_px` not finite and > 0, [`Error::NonFinite`] for bad
+/// [`Error::InvalidValue`] for `sigma_px` not finite, > 0 and ≤
+/// [`MAX_SIGMA_PX`](crate::refine::MAX_SIGMA_PX), [`Error::NonFinite`] for bad
 /// points, [`Error::NotRigid`] for a bad rotation, [`Error::TooFewPoints`] when 2N is below
 /// the parameter count, [`Error::BehindCamera`] when a point is not in front.
 pub fn crlb(
@@ -39,7 +40,7 @@ pub fn crlb(
     sigma_px: f64,
     fix_intrinsics: bool,
 ) -> Result<DMatrix<f64>> {
-    check_positive("sigma_px", sigma_px)?;
+    crate::refine::check_sigma(sigma_px)?;
     check_positive("focal_mm", intrinsics.focal_mm)?;
     check_positive("scale", intrinsics.scale)?;
     check_limit(

@@ -66,6 +66,24 @@ pub const PARAMETER_NAMES: [&str; FULL_PARAMETERS] = [
 
 /// Variance inflation (in the Jacobi-scaled normal matrix) above which a direction counts
 /// as unobservable.
+/// Largest accepted pixel noise σ (px), in `sigma_px` here and in the Cramér-Rao bound:
+/// far beyond any image, while σ² times a variance stays finite (σ = f64::MAX made the
+/// covariance inf · 0 = NaN).
+pub const MAX_SIGMA_PX: f64 = 1e6;
+
+/// A known pixel σ: finite, > 0 and at most [`MAX_SIGMA_PX`].
+pub(crate) fn check_sigma(sigma_px: f64) -> Result<()> {
+    check_positive("sigma_px", sigma_px)?;
+    if sigma_px > MAX_SIGMA_PX {
+        return Err(Error::InvalidValue {
+            argument: "sigma_px",
+            value: sigma_px,
+            reason: "must be at most MAX_SIGMA_PX = 1e6 px",
+        });
+    }
+    Ok(())
+}
+
 const UNOBSERVABLE_VIF: f64 = 1e10;
 /// Eigenvalue floor (relative to the largest) when the normal matrix is singular.
 const EIGEN_FLOOR: f64 = 1e-14;
@@ -304,7 +322,7 @@ impl EstimateOptions {
             check_positive("scale", s)?;
         }
         if let Some(s) = self.sigma_px {
-            check_positive("sigma_px", s)?;
+            check_sigma(s)?;
         }
         if let DistortionMode::Given(d) = self.distortion {
             crate::error::check_finite("distortion", d.to_opencv().iter())?;
@@ -1088,6 +1106,18 @@ fn finish(
     let sigma = options.sigma_px.or_else(|| (dof > 0).then(|| (ss / dof as f64).sqrt()));
     let (unit, unobservable) = unit_covariance(&jtj, &estimated);
     let full = sigma.map(|s| unit * (s * s));
+    // Huge variances flag unobservable directions; a NaN (inf · 0) would be a lie.
+    if full.is_some_and(|c| c.iter().any(|v| v.is_nan())) {
+        return Err(Error::Degenerate {
+            what: "estimate_camera",
+            reason: format!(
+                "the covariance overflows (σ = {:e} px, f = {} mm, S = {})",
+                sigma.unwrap_or(f64::NAN),
+                st.intr.focal_mm,
+                st.intr.scale
+            ),
+        });
+    }
     let covariance = full.map(|c| c.fixed_view::<8, 8>(0, 0).into_owned());
     let obs = observability(
         &prob.sensor,
