@@ -18,7 +18,7 @@
 use nalgebra::{DMatrix, Vector3};
 
 use crate::camera::{project_with_full_jacobian, Intrinsics, Sensor, FULL_PARAMETERS};
-use crate::error::{check_finite, check_positive, Error, Result};
+use crate::error::{check_finite, check_limit, check_positive, Error, Result};
 use crate::pose::Pose;
 use crate::refine::unit_covariance;
 use crate::rotation::check_rotation;
@@ -28,7 +28,8 @@ use crate::rotation::check_rotation;
 /// model and treated as known.
 ///
 /// # Errors
-/// [`Error::InvalidValue`] for `sigma_px` not finite and > 0, [`Error::NonFinite`] for bad
+/// [`Error::InvalidValue`] for `sigma_px` not finite, > 0 and ≤
+/// [`MAX_SIGMA_PX`](crate::refine::MAX_SIGMA_PX), [`Error::NonFinite`] for bad
 /// points, [`Error::NotRigid`] for a bad rotation, [`Error::TooFewPoints`] when 2N is below
 /// the parameter count, [`Error::BehindCamera`] when a point is not in front.
 pub fn crlb(
@@ -42,6 +43,12 @@ pub fn crlb(
     crate::error::check_sigma_px(sigma_px)?;
     check_positive("focal_mm", intrinsics.focal_mm)?;
     check_positive("scale", intrinsics.scale)?;
+    check_limit(
+        "object_points",
+        object_points.len() as u64,
+        crate::lines::MAX_POINTS as u64,
+        "",
+    )?;
     check_finite("object_points", object_points.iter().flat_map(|p| p.iter()))?;
     check_finite(
         "ref_from_camera",

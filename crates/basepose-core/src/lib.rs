@@ -17,6 +17,18 @@
 //! [`handeye`] (hand-eye calibration AX = XB), [`render`] and [`hexagon`] (synthetic images and
 //! sub-pixel detection), [`scene`] (synthetic scenes for tests, benches and the demo).
 #![deny(missing_docs)]
+// Caller data must never abort the process (issue #10): tests may unwrap, library code may not.
+#![cfg_attr(
+    not(test),
+    deny(
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::panic,
+        clippy::unreachable,
+        clippy::todo,
+        clippy::unimplemented
+    )
+)]
 
 pub mod base;
 pub mod calibrate;
@@ -26,6 +38,9 @@ pub mod crlb;
 mod eigen;
 pub mod error;
 pub mod fuse;
+// The fuzz targets' bodies (fuzz/ and tests/fuzz_seeds.rs); not part of the API.
+#[doc(hidden)]
+pub mod fuzzing;
 pub mod gray;
 pub mod handeye;
 pub mod hexagon;
@@ -48,7 +63,7 @@ pub use camera::{Distortion, Intrinsics, Sensor};
 pub use crlb::{crlb, PrecisionSummary};
 pub use error::{Error, ErrorKind, Result};
 pub use fuse::{locate_base_multi, BaseEstimate, FuseOptions, FuseReport};
-pub use gray::{decode_image, read_image, GrayImage};
+pub use gray::{decode_image, decode_image_limited, read_image, read_image_limited, GrayImage, DEFAULT_MAX_PIXELS};
 pub use handeye::{
     calibrate_hand_eye, calibrate_hand_eye_refined, calibrate_hand_eye_with, HandEyeCalibration, HandEyeMethod,
     HandEyeOptions, HandEyeView,

@@ -72,8 +72,9 @@ pub const PARAMETER_NAMES: [&str; FULL_PARAMETERS] = [
     "focal_mm", "scale", "dtheta_x", "dtheta_y", "dtheta_z", "tx", "ty", "tz", "k1", "k2", "p1", "p2", "k3",
 ];
 
-/// Variance inflation (in the Jacobi-scaled normal matrix) above which a direction counts
-/// as unobservable.
+/// The largest known pixel σ (defined with the input checks).
+pub use crate::error::MAX_SIGMA_PX;
+
 const UNOBSERVABLE_VIF: f64 = 1e10;
 /// Eigenvalue floor (relative to the largest) when the normal matrix is singular.
 const EIGEN_FLOOR: f64 = 1e-14;
@@ -1072,6 +1073,8 @@ fn check_inputs(
             "; the plane-homography start needs 4 points",
         )?
     } else {
+        // The linear starts work on all pairs: their limit first, before the O(N²) checks.
+        crate::lines::check_line_points(points.len(), &options.line)?;
         validate_for_lines(points, pixels, options.line.collinear_threshold)?
     };
     let free: Vec<usize> = options
@@ -1263,6 +1266,18 @@ fn finish(
 ) -> Result<CameraEstimate> {
     let st = won.state;
     let (jtj, ss) = prob.normal_full(&st)?;
+    // An overflowing model (e.g. f/dx beyond f64 for a subnormal pixel pitch) gives an
+    // infinite cost and NaN normal equations: an error, never an Ok with NaN in it.
+    if !ss.is_finite() || jtj.iter().any(|v| !v.is_finite()) {
+        return Err(Error::Degenerate {
+            what: "estimate_camera",
+            reason: format!(
+                "the reprojection cost at the estimate is {ss:e} (not finite): the model overflows \
+                 for f = {} mm, S = {} with pixel pitch ({}, {}) mm",
+                st.intr.focal_mm, st.intr.scale, prob.sensor.dx, prob.sensor.dy
+            ),
+        });
+    }
     let n = prob.points.len();
     let p = estimated.iter().filter(|&&e| e).count();
     let dof = 2 * n - p.min(2 * n);
@@ -1276,6 +1291,18 @@ fn finish(
     };
     let (unit, unobservable) = unit_covariance(&jtj, &estimated);
     let full = sigma.map(|s| unit * (s * s) + ambiguity_moment(prob, &st, rivals, &jtj, &estimated, s));
+    // Huge variances flag unobservable directions; a NaN (inf · 0) would be a lie.
+    if full.is_some_and(|c| c.iter().any(|v| v.is_nan())) {
+        return Err(Error::Degenerate {
+            what: "estimate_camera",
+            reason: format!(
+                "the covariance overflows (σ = {:e} px, f = {} mm, S = {})",
+                sigma.unwrap_or(f64::NAN),
+                st.intr.focal_mm,
+                st.intr.scale
+            ),
+        });
+    }
     let covariance = full.map(|c| c.fixed_view::<8, 8>(0, 0).into_owned());
     let obs = observability(
         &prob.sensor,
