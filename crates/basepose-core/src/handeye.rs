@@ -12,7 +12,7 @@
 //!
 //! Methods:
 //! - Tsai & Lenz (1989, "A new technique for fully autonomous and efficient 3D robotics
-//!   hand/eye calibration", the paper's ref. [12]): with `P = 2 sin(θ/2) n` of each
+//!   hand/eye calibration", the paper's ref. \[12\]): with `P = 2 sin(θ/2) n` of each
 //!   rotation, `[P_A + P_B]× g = P_B − P_A` in the least-squares sense for the Gibbs vector
 //!   `g = tan(θ_X/2) n_X` of R_X; then `(R_A − I) t_X = R_X t_B − t_A` for t_X.
 //! - Park & Martin (1994, "Robot sensor calibration: solving AX = XB on the Euclidean
