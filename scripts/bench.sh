@@ -34,7 +34,7 @@ T_WHEEL=$((SECONDS - t0))
 step "(c) criterion benches (short settings)"
 t0=$SECONDS
 rm -rf "$TARGET/criterion" # read only this run's medians
-cargo bench --bench estimate --bench fk --bench detect --bench locate -- --warm-up-time 1 --measurement-time 3 \
+cargo bench --bench estimate --bench fk --bench detect --bench locate --bench calibrate -- --warm-up-time 1 --measurement-time 3 \
   >"$TARGET/bench-criterion.log"
 T_CRIT=$((SECONDS - t0))
 
@@ -50,6 +50,21 @@ cargo test -p basepose-core --lib end_to_end_base_error -- --nocapture 2>/dev/nu
   | grep -E "^base position RMS" >"$TARGET/accuracy-e2e.txt" || true
 cargo test -p basepose-core --lib -- --ignored hundred --nocapture 2>/dev/null \
   | grep -vE "^(running|test |$)|test result|Finished|Running" >"$TARGET/accuracy-detect.txt" || true
+cargo test -p basepose-core --lib -- --nocapture --test-threads 1 calibrate:: fuse:: plan:: handeye:: 2>/dev/null \
+  | grep -vE "^(running|test |$)|test result|Finished|Running" >"$TARGET/accuracy-multi.txt" || true
+# Schur complement against one dense Cholesky (criterion medians of benches/calibrate.rs).
+python3 - "$TARGET/criterion" >"$TARGET/calibrate-solvers.md" <<'PY' || true
+import json, pathlib, sys
+root = pathlib.Path(sys.argv[1]) / "calibrate_intrinsics"
+print("| views | Schur complement | dense Cholesky (nalgebra) |")
+print("|---|---|---|")
+for v in (5, 20, 100):
+    t = {}
+    for name in ("schur", "dense"):
+        f = root / name / str(v) / "new" / "estimates.json"
+        t[name] = json.loads(f.read_text())["median"]["point_estimate"] / 1e6 if f.exists() else float("nan")
+    print(f"| {v} | {t['schur']:.2f} ms | {t['dense']:.2f} ms |")
+PY
 
 step "(f) BENCHMARKS.md"
 {
@@ -71,7 +86,7 @@ python3 -m venv .venv-bench
 .venv-bench/bin/python -m pip install maturin numpy opencv-python-headless pin
 .venv-bench/bin/python -m pip install poselib          # optional: skipped if it fails
 VIRTUAL_ENV=\$PWD/.venv-bench .venv-bench/bin/maturin develop --release -m crates/basepose-py/Cargo.toml
-cargo bench --bench estimate --bench fk --bench detect --bench locate -- --warm-up-time 1 --measurement-time 3
+cargo bench --bench estimate --bench fk --bench detect --bench locate --bench calibrate -- --warm-up-time 1 --measurement-time 3
 .venv-bench/bin/python benches/compare.py --criterion-dir target/criterion --out compare.md
 \`\`\`
 
@@ -99,5 +114,19 @@ EOF
   printf '`cargo test -p basepose-core --lib -- --ignored hundred --nocapture`:\n\n```\n'
   cat "$TARGET/accuracy-detect.txt"
   printf '```\n'
+  printf '\n## Several views (issue 9), from the test suite (fixed seeds)\n\n'
+  printf '`cargo test -p basepose-core --lib -- --nocapture calibrate:: fuse:: plan:: handeye::`: 0.25 px uniform\n'
+  printf 'noise on the paper bolt with the youBot example arm. Intrinsics from 5 views against 1 (500 trials);\n'
+  printf 'the base fused from 5 views against the single view (500 trials, NEES of the 6-D base error), with\n'
+  printf 'joint-encoder and hand-eye noise propagated (Monte Carlo against the prediction); hand-eye by Tsai-Lenz,\n'
+  printf 'Park-Martin, refined on poses and refined on pixels; the planned view against the paper 150° view (500\n'
+  printf 'trials each, measured against predicted).\n\n```\n'
+  cat "$TARGET/accuracy-multi.txt"
+  printf '```\n\n### Normal equations of multi-view calibration\n\n'
+  printf 'Whole `calibrate_intrinsics` calls (`benches/calibrate.rs`, release): the arrow-structured normal\n'
+  printf 'equations solved by the Schur complement on the shared block (the default) or by one dense Cholesky.\n'
+  printf 'faer was not added: its dense solve would replace the dense column, which the Schur form already beats\n'
+  printf 'from 20 views on, and the Schur form needs only 6×6 blocks (nalgebra fixed-size).\n\n'
+  cat "$TARGET/calibrate-solvers.md"
 } >BENCHMARKS.md
 step "wrote BENCHMARKS.md (${SECONDS} s in all)"
