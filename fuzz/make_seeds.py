@@ -84,3 +84,40 @@ def hexagon_pgm(w, h, cx, cy, r, fg, bg):
 
 write("image", "small_bright_pgm", [0] + list(hexagon_pgm(64, 48, 31.0, 23.5, 16, 220, 30)))
 write("image", "small_dark_pgm", [2] + list(hexagon_pgm(48, 40, 24.0, 19.0, 13, 20, 200)))
+
+
+# multiview: views, flags, 18 point tags; per view 5 × (limit choice, tag), 12 pixel tags,
+# pose; sensor, [σ], [5 distortion tags], LM, calibrate mode, hand-eye method, 2 hand-eye
+# option tags, 2 intrinsics tags, start pose, hand_from_camera pose, fuse flags, covariance
+# tag, [fuse options], plan flags, f, S, margin, [yaw], samples, seed, starts, min_step,
+# ref_from_base pose. Layout of basepose_core::fuzzing::multiview.
+DOF = 5
+
+
+def multiview_seed(views, flags, mode, method, fuse_flags, plan_flags, samples=40, starts=2, noisy=False):
+    b = [views - 1, flags] + [0] * 18
+    for v in range(views):
+        b += [0, 0] * DOF
+        for k in range(12):
+            if noisy:  # tag 3: base + i16/256 px
+                b += [3] + list(struct.pack("<h", ((k * 37 + v * 11) % 129) - 64))
+            else:
+                b += [0]
+        b += [0]
+    b += [1]  # the paper's sensor
+    b += [0] if flags & 1 else []
+    b += [0] * 5 if flags & 2 else []
+    b += [0, mode, method, 0, 0, 0, 0, 0, 0, fuse_flags, 0]
+    b += [0] if fuse_flags & 1 else []
+    b += [0] if fuse_flags & 2 else []
+    b += [0] * DOF if fuse_flags & 4 else []
+    b += [0] if fuse_flags & 16 else []
+    b += [plan_flags, 0, 0, 0] + ([0] if plan_flags & 4 else []) + [samples, 1, starts, 0, 0]
+    return b
+
+
+write("multiview", "one_view_exact", multiview_seed(1, 0, 0, 0, 0, 1))
+write("multiview", "four_views_exact", multiview_seed(4, 0, 0, 1, 1 | 2 | 16 | 32, 2))
+write("multiview", "four_views_noisy_refined", multiview_seed(4, 1, 2, 2, 4 | 8 | 16, 3 | 8, noisy=True))
+write("multiview", "three_views_noisy_given_distortion", multiview_seed(3, 1 | 2 | 4, 1 | 0x80, 2, 32, 2 | 4, noisy=True))
+write("multiview", "two_views_noisy_paper_lines", multiview_seed(2, 1, 0x10, 0, 1 | 2, 1, noisy=True))

@@ -9,7 +9,7 @@ cd "$(dirname "$0")/../fuzz"
 seconds="${1:?usage: scripts/fuzz.sh SECONDS [TARGET...]}"
 shift
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(solvers urdf config image)
+[ ${#targets[@]} -gt 0 ] || targets=(solvers urdf config image multiview)
 command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked
 for t in "${targets[@]}"; do
   mkdir -p "corpus/$t"

@@ -14,30 +14,39 @@
 #![allow(clippy::panic)]
 
 use std::path::Path;
+use std::sync::OnceLock;
 
 use nalgebra::{Vector2, Vector3};
 
+use crate::calibrate::{calibrate_intrinsics, CalibrateOptions, CalibrationView, NormalSolver};
 use crate::camera::{Distortion, Intrinsics, Sensor};
 use crate::config::Config;
+use crate::fuse::{locate_base_multi, FuseOptions};
 use crate::gray::decode_image;
+use crate::handeye::{
+    calibrate_hand_eye, calibrate_hand_eye_refined, calibrate_hand_eye_with, HandEyeCalibration, HandEyeMethod,
+    HandEyeOptions, HandEyeView,
+};
 use crate::hexagon::{detect_hexagon, lines_estimator, match_vertices, DetectOptions, MatchOptions, Subpixel};
 use crate::kinematics::{FkOptions, SerialChain};
 use crate::lines::{solve_lines, CameraEstimate, LineMethod, LineOptions};
+use crate::plan::{plan_views, PlanOptions};
 use crate::pose::Pose;
-use crate::refine::{estimate_camera, DistortionMode, EstimateOptions};
+use crate::refine::{estimate_camera, DistortionMode, EstimateOptions, LmOptions, RobustLoss};
 use crate::render::Polarity;
-use crate::scene::{paper_bolt, Scene};
+use crate::scene::{paper_bolt, ArmScene, Scene, SceneRng};
 
 /// A fuzz target: its name and its body.
 pub type Target = (&'static str, fn(&[u8]));
 
 /// The fuzz targets, by the name of their `fuzz/fuzz_targets/<name>.rs` and of their seed
 /// directory `fuzz/seeds/<name>/`.
-pub const TARGETS: [Target; 4] = [
+pub const TARGETS: [Target; 5] = [
     ("solvers", solvers),
     ("urdf", urdf),
     ("config", config),
     ("image", image),
+    ("multiview", multiview),
 ];
 
 /// Reads numbers from fuzz bytes; past the end every read gives zero.
@@ -420,5 +429,330 @@ pub fn image(data: &[u8]) {
     );
     if let Ok(e) = estimate_camera(&bolt, &m.pixels, &sensor, &EstimateOptions::default()) {
         check_estimate("estimate_camera (image)", &e);
+    }
+}
+
+/// An arm scene and its views: (joints, view) pairs, the scene's own first.
+type ArmViews = (ArmScene, Vec<(Vec<f64>, Scene)>);
+
+/// The views of the `multiview` target: the youBot example arm reaching the paper's 150°
+/// view, and three more arm configurations around it (base still), built once per process
+/// (the reach is an iterative solve; the fuzzer must spend its time in the entry points).
+fn youbot_views() -> Option<&'static ArmViews> {
+    static VIEWS: OnceLock<Option<ArmViews>> = OnceLock::new();
+    VIEWS
+        .get_or_init(|| {
+            let s = ArmScene::paper_150_youbot().ok()?;
+            let views = s.views_around(&mut SceneRng::new(31), 4, 0.25, 30.0).ok()?;
+            Some((s, views))
+        })
+        .as_ref()
+}
+
+/// Levenberg-Marquardt settings: the default, or a few decoded ones (iterations capped at
+/// 30 so that one input runs in milliseconds).
+fn lm_options(r: &mut ByteReader) -> LmOptions {
+    let tag = r.u8();
+    let mut lm = LmOptions::default();
+    if tag & 1 == 0 {
+        return lm;
+    }
+    lm.max_iterations = usize::from(r.u8() % 31);
+    lm.cost_tolerance = r.f64_near(lm.cost_tolerance);
+    lm.step_tolerance = r.f64_near(lm.step_tolerance);
+    lm.initial_damping = r.f64_near(lm.initial_damping);
+    lm.loss = match (tag >> 1) % 3 {
+        0 => RobustLoss::None,
+        1 => RobustLoss::Huber {
+            scale_px: r.f64_near(1.0),
+        },
+        _ => RobustLoss::Cauchy {
+            scale_px: r.f64_near(1.0),
+        },
+    };
+    lm
+}
+
+/// Panics unless every number of an `Ok` hand-eye calibration is finite.
+fn check_hand_eye(what: &str, c: &HandEyeCalibration) {
+    let scalars = [c.rotation_residual_deg, c.translation_residual, c.axis_spread_deg];
+    assert!(
+        finite(
+            pose_values(&c.hand_from_camera)
+                .chain(pose_values(&c.ref_from_base))
+                .chain(scalars)
+                .chain(c.rms_px)
+        ),
+        "{what}: non-finite calibration {c:?}"
+    );
+    assert!(
+        c.translation_singular_values.iter().all(|v| !v.is_nan()),
+        "{what}: NaN singular value {c:?}"
+    );
+}
+
+/// The multi-view entry points of issue #9 on decoded views of the youBot example:
+/// `calibrate_intrinsics`, `calibrate_hand_eye` / `_with` / `_refined`,
+/// `locate_base_multi` and `plan_views` (samples ≤ 200, k ≤ 3, starts ≤ 4).
+///
+/// Layout: the number of views (1 to 4) and a flag byte; the target points (3 tags each,
+/// near the bolt in metres); per view the joints (a byte choosing the view's value, the
+/// lower or the upper limit, then a tag near it), the pixels (2 tags each), the
+/// `ref_from_camera` seen (pose tags); then the sensor, σ, the distortion, the LM
+/// settings and each entry point's own options.
+pub fn multiview(data: &[u8]) {
+    let Some((arm, views)) = youbot_views() else {
+        return;
+    };
+    let mut r = ByteReader::new(data);
+    let n_views = 1 + usize::from(r.u8() % 4);
+    let flags = r.u8();
+    let points: Vec<Vector3<f64>> = arm
+        .view
+        .points
+        .iter()
+        .map(|p| Vector3::new(r.f64_near(p.x), r.f64_near(p.y), r.f64_near(p.z)))
+        .collect();
+    let (lo, hi) = (arm.chain.lower(), arm.chain.upper());
+    let mut joints: Vec<Vec<f64>> = Vec::new();
+    let mut pixels: Vec<Vec<Vector2<f64>>> = Vec::new();
+    let mut ref_from_camera: Vec<Pose> = Vec::new();
+    for (q, view) in views.iter().take(n_views) {
+        joints.push(
+            q.iter()
+                .enumerate()
+                .map(|(j, &v)| {
+                    let base = match r.u8() % 4 {
+                        1 => lo[j],
+                        2 => hi[j],
+                        _ => v,
+                    };
+                    r.f64_near(base)
+                })
+                .collect(),
+        );
+        pixels.push(
+            view.pixels
+                .iter()
+                .map(|p| Vector2::new(r.f64_near(p.x), r.f64_near(p.y)))
+                .collect(),
+        );
+        ref_from_camera.push(pose_near(&mut r, &view.ref_from_camera));
+    }
+    let sensor = sensor(&mut r);
+    let sigma_px = (flags & 1 != 0).then(|| r.f64_near(0.25));
+    let distortion = if flags & 2 != 0 {
+        Distortion::from_opencv(&[
+            r.f64_near(-0.1),
+            r.f64_near(0.01),
+            r.f64_near(0.0),
+            r.f64_near(0.0),
+            r.f64_near(0.0),
+        ])
+        .unwrap_or_default()
+    } else {
+        Distortion::default()
+    };
+    let lm = lm_options(&mut r);
+
+    // Intrinsics from every view.
+    let mode = r.u8();
+    let calib_views: Vec<CalibrationView> = pixels
+        .iter()
+        .map(|px| CalibrationView::new(points.clone(), px.clone()))
+        .collect();
+    let options = CalibrateOptions {
+        distortion: match mode % 3 {
+            0 => DistortionMode::None,
+            1 => DistortionMode::Given(distortion),
+            _ => DistortionMode::Estimate {
+                k1k2: true,
+                tangential: mode & 4 != 0,
+                k3: mode & 8 != 0,
+            },
+        },
+        sigma_px,
+        lm,
+        line: LineOptions {
+            method: [LineMethod::Homogeneous, LineMethod::Paper, LineMethod::Planar][usize::from((mode >> 4) % 3)],
+            ..Default::default()
+        },
+        solver: if mode & 0x80 != 0 {
+            NormalSolver::Dense
+        } else {
+            NormalSolver::Schur
+        },
+    };
+    if let Ok(c) = calibrate_intrinsics(&calib_views, &sensor, &options) {
+        let i = &c.intrinsics;
+        assert!(
+            finite(
+                [i.focal_mm, i.scale, c.rms_px_all]
+                    .into_iter()
+                    .chain(i.distortion.to_opencv())
+                    .chain(c.rms_px.iter().copied())
+                    .chain(c.ref_from_camera.iter().flat_map(pose_values))
+                    .chain(c.sigma_px_used)
+            ),
+            "calibrate_intrinsics: non-finite calibration {c:?}"
+        );
+        if let Some(cov) = &c.covariance {
+            assert!(
+                cov.iter().all(|v| !v.is_nan()),
+                "calibrate_intrinsics: NaN covariance {cov:?}"
+            );
+        }
+        if let Some(std) = c.std() {
+            assert!(std.iter().all(|v| !v.is_nan()), "calibrate_intrinsics: NaN std {std:?}");
+        }
+    }
+
+    // Hand-eye: the hand poses by FK where the joints allow it, else the true ones.
+    let base_from_hand: Vec<Pose> = joints
+        .iter()
+        .zip(views)
+        .map(|(q, (q0, _))| {
+            arm.chain
+                .base_from_tip_with(q, &FkOptions::unchecked())
+                .or_else(|_| arm.chain.base_from_tip(q0))
+                .unwrap_or_default()
+        })
+        .collect();
+    let method = [
+        HandEyeMethod::TsaiLenz,
+        HandEyeMethod::ParkMartin,
+        HandEyeMethod::Refined,
+    ][usize::from(r.u8() % 3)];
+    if let Ok(c) = calibrate_hand_eye(&base_from_hand, &ref_from_camera, method) {
+        check_hand_eye("calibrate_hand_eye", &c);
+    }
+    let he_options = HandEyeOptions {
+        min_rotation_deg: r.f64_near(1.0),
+        min_axis_spread_deg: r.f64_near(2.0),
+        lm,
+    };
+    if let Ok(c) = calibrate_hand_eye_with(&base_from_hand, &ref_from_camera, method, &he_options) {
+        check_hand_eye("calibrate_hand_eye_with", &c);
+    }
+    let he_views: Vec<HandEyeView> = base_from_hand
+        .iter()
+        .zip(&pixels)
+        .map(|(b, px)| HandEyeView {
+            base_from_hand: *b,
+            object_points: points.clone(),
+            pixels: px.clone(),
+        })
+        .collect();
+    let intrinsics = Intrinsics::new(r.f64_near(arm.view.intrinsics.focal_mm), r.f64_near(1.0))
+        .map(|i| Intrinsics { distortion, ..i })
+        .unwrap_or(arm.view.intrinsics);
+    let start = pose_near(&mut r, &arm.hand_from_camera);
+    let start = (flags & 4 != 0).then_some(&start);
+    if let Ok(c) = calibrate_hand_eye_refined(&he_views, &sensor, &intrinsics, start, &he_options) {
+        check_hand_eye("calibrate_hand_eye_refined", &c);
+    }
+
+    // The fused base pose.
+    let hand_from_camera = pose_near(&mut r, &arm.hand_from_camera);
+    let observations: Vec<(Vec<Vector2<f64>>, Vec<f64>)> = pixels.iter().cloned().zip(joints.iter().cloned()).collect();
+    let fuse_flags = r.u8();
+    let mut covariance_6 = nalgebra::SMatrix::<f64, 6, 6>::identity();
+    covariance_6 *= r.f64_near(1e-6);
+    let options = FuseOptions {
+        focal_mm: (fuse_flags & 1 != 0).then(|| r.f64_near(arm.view.intrinsics.focal_mm)),
+        scale: (fuse_flags & 2 != 0).then(|| r.f64_near(1.0)),
+        distortion,
+        sigma_px,
+        joint_sigma: (fuse_flags & 4 != 0).then(|| (0..arm.chain.dof()).map(|_| r.f64_near(1e-3)).collect()),
+        hand_eye_covariance: (fuse_flags & 8 != 0).then_some(covariance_6),
+        commanded_ref_from_base: (fuse_flags & 16 != 0).then(|| pose_near(&mut r, &arm.ref_from_base)),
+        all_starts: fuse_flags & 32 != 0,
+        lm,
+    };
+    if let Ok(b) = locate_base_multi(&points, &observations, &sensor, &arm.chain, &hand_from_camera, &options) {
+        let i = &b.intrinsics;
+        assert!(
+            finite(
+                pose_values(&b.ref_from_base)
+                    .chain([
+                        i.focal_mm,
+                        i.scale,
+                        b.rms_px,
+                        b.sigma_px_used,
+                        b.planar.0,
+                        b.planar.1,
+                        b.planar.2
+                    ])
+                    .chain(b.ref_from_cameras.iter().flat_map(pose_values))
+                    .chain(b.view_rms_px.iter().copied())
+                    .chain(b.correction.iter().flat_map(|c| [c.0, c.1, c.2]))
+            ),
+            "locate_base_multi: non-finite estimate {b:?}"
+        );
+        let planar_std = [b.planar_std.0, b.planar_std.1, b.planar_std.2];
+        let covariances = b
+            .covariance
+            .iter()
+            .chain(b.covariance_pixels.iter())
+            .chain(b.covariance_joints.iter())
+            .chain(b.covariance_hand_eye.iter())
+            .chain(b.full_covariance.iter())
+            .chain(b.planar_covariance.iter())
+            .chain(b.correction_covariance.iter().flat_map(|c| c.iter()))
+            .chain(planar_std.iter());
+        assert!(
+            covariances.copied().all(|v| !v.is_nan()),
+            "locate_base_multi: NaN covariance {b:?}"
+        );
+        for e in &b.camera_estimates {
+            check_estimate("locate_base_multi (views)", e);
+        }
+    }
+
+    // The view plan, kept small: one input must run in milliseconds.
+    let plan_flags = r.u8();
+    let options = PlanOptions {
+        focal_mm: r.f64_near(arm.view.intrinsics.focal_mm),
+        scale: r.f64_near(1.0),
+        distortion,
+        sigma_px: sigma_px.unwrap_or(0.25),
+        k: usize::from(plan_flags % 4),
+        margin_px: r.f64_near(10.0),
+        yaw_length: (plan_flags & 4 != 0).then(|| r.f64_near(0.5)),
+        samples: usize::from(r.u8()).min(200),
+        seed: u64::from(r.u8()),
+        starts: usize::from(r.u8() % 5),
+        min_step: r.f64_near(1e-3),
+        estimate_intrinsics: plan_flags & 8 != 0,
+    };
+    let ref_from_base = pose_near(&mut r, &arm.ref_from_base);
+    if let Ok(p) = plan_views(
+        &points,
+        &sensor,
+        &arm.chain,
+        &hand_from_camera,
+        &ref_from_base,
+        &joints[0],
+        &options,
+    ) {
+        assert!(
+            finite(p.joints.iter().flatten().copied().chain([
+                p.yaw_length,
+                p.predicted_std.0,
+                p.predicted_std.1,
+                p.predicted_std.2
+            ])),
+            "plan_views: non-finite plan {p:?}"
+        );
+        assert!(
+            p.predicted_covariance
+                .iter()
+                .copied()
+                .chain([p.objective])
+                .chain(p.current_objective)
+                .chain(p.current_std.iter().flat_map(|s| [s.0, s.1, s.2]))
+                .all(|v| !v.is_nan()),
+            "plan_views: NaN prediction {p:?}"
+        );
     }
 }
