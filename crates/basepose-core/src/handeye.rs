@@ -47,6 +47,7 @@ use nalgebra::{Cholesky, Matrix3, SMatrix, SVector, SymmetricEigen, Vector2, Vec
 
 use crate::camera::{project_with_jacobian, Intrinsics, Sensor};
 use crate::error::{check_finite, Error, Result};
+use crate::lines::{check_magnitude, MAX_COORDINATE};
 use crate::pose::{Pose, RIGID_TOLERANCE};
 use crate::refine::{estimate_camera, DistortionMode, EstimateOptions, LmOptions, LmReport, StartKind, StopReason};
 use crate::rotation::{check_rotation, exp_so3, log_so3, nearest_rotation, rotation_angle, skew};
@@ -161,7 +162,10 @@ struct Motion {
 
 fn check_poses(argument: &'static str, poses: &[Pose]) -> Result<()> {
     for (row, p) in poses.iter().enumerate() {
+        // A bounded translation keeps the squared residuals finite (a 1e306 translation
+        // gave an infinite residual from an Ok result; fuzz/regressions/multiview/).
         check_finite(argument, p.rotation.iter().chain(p.translation.iter()))
+            .and_then(|()| check_magnitude(argument, p.translation.iter(), MAX_COORDINATE))
             .and_then(|()| check_rotation(argument, &p.rotation, RIGID_TOLERANCE))
             .map_err(|e| Error::InRow {
                 argument,
@@ -170,6 +174,26 @@ fn check_poses(argument: &'static str, poses: &[Pose]) -> Result<()> {
             })?;
     }
     Ok(())
+}
+
+/// The calibration if every number in it is finite, else [`Error::Degenerate`]: the last
+/// guard of the contract "never NaN or inf in an `Ok`" (inputs are bounded, so this
+/// should not fire).
+fn checked(c: HandEyeCalibration) -> Result<HandEyeCalibration> {
+    let poses = [c.hand_from_camera, c.ref_from_base];
+    let mut values = poses
+        .iter()
+        .flat_map(|p| p.rotation.iter().chain(p.translation.iter()).copied())
+        .chain([c.rotation_residual_deg, c.translation_residual, c.axis_spread_deg])
+        .chain(c.translation_singular_values)
+        .chain(c.rms_px);
+    if let Some(v) = values.find(|v| !v.is_finite()) {
+        return Err(Error::Degenerate {
+            what: "calibrate_hand_eye",
+            reason: format!("a non-finite number ({v}) in the result"),
+        });
+    }
+    Ok(c)
 }
 
 fn validate_options(o: &HandEyeOptions) -> Result<()> {
@@ -761,7 +785,7 @@ pub fn calibrate_hand_eye_with(
         report = Some(rep);
     }
     let (rot_deg, trans) = pair_residuals(&used, &x);
-    Ok(HandEyeCalibration {
+    checked(HandEyeCalibration {
         hand_from_camera: x,
         ref_from_base: z,
         method,
@@ -839,7 +863,7 @@ pub fn calibrate_hand_eye_refined(
     )?;
     let n_points: usize = views.iter().map(|v| v.pixels.len()).sum();
     let (rot_deg, trans) = pair_residuals(&used, &u.hand_from_camera);
-    Ok(HandEyeCalibration {
+    checked(HandEyeCalibration {
         hand_from_camera: u.hand_from_camera,
         ref_from_base: u.ref_from_base,
         method: HandEyeMethod::Refined,

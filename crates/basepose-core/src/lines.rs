@@ -51,7 +51,11 @@ pub const MAX_COORDINATE: f64 = 1e12;
 pub const MAX_PIXEL: f64 = 1e7;
 
 /// Rejects values whose magnitude exceeds `limit`, naming the argument and the index.
-fn check_magnitude<'a>(argument: &'static str, values: impl Iterator<Item = &'a f64>, limit: f64) -> Result<()> {
+pub(crate) fn check_magnitude<'a>(
+    argument: &'static str,
+    values: impl Iterator<Item = &'a f64>,
+    limit: f64,
+) -> Result<()> {
     for v in values {
         if v.abs() > limit {
             return Err(Error::InvalidValue {

@@ -74,3 +74,51 @@ fn huge_sigma_is_refused_instead_of_a_nan_covariance() {
     let e = estimate_camera(&sc.points, &sc.pixels, &sc.sensor, &o).unwrap();
     assert!(e.covariance.unwrap().iter().all(|v| v.is_finite()));
 }
+
+/// fuzz/regressions/multiview/crash-2c5ba037…: `ref_from_camera` poses translated by
+/// ~1e306 overflowed the squared pair residuals; calibrate_hand_eye (refined) returned Ok
+/// with translation_residual = inf. Pose translations are now bounded by MAX_COORDINATE
+/// (1e12) and a non-finite result is `Error::Degenerate`.
+#[test]
+fn huge_hand_eye_translations_are_refused_instead_of_an_infinite_residual() {
+    use basepose_core::lines::MAX_COORDINATE;
+    use basepose_core::scene::{ArmScene, SceneRng};
+    use basepose_core::{calibrate_hand_eye, HandEyeMethod, Pose};
+    use nalgebra::Vector3;
+    let arm = ArmScene::paper_150_youbot().unwrap();
+    let views = arm.views_around(&mut SceneRng::new(31), 4, 0.25, 30.0).unwrap();
+    let base_from_hand: Vec<Pose> = views.iter().map(|(q, _)| arm.chain.base_from_tip(q).unwrap()).collect();
+    let exact: Vec<Pose> = views.iter().map(|(_, v)| v.ref_from_camera).collect();
+    for method in [
+        HandEyeMethod::TsaiLenz,
+        HandEyeMethod::ParkMartin,
+        HandEyeMethod::Refined,
+    ] {
+        for big in [1e306, f64::MAX, MAX_COORDINATE * 2.0] {
+            let mut cams = exact.clone();
+            cams[1].translation = Vector3::new(-big, big / 2.0, big);
+            let err = calibrate_hand_eye(&base_from_hand, &cams, method).unwrap_err();
+            match err {
+                Error::InRow {
+                    argument: "ref_from_camera",
+                    row: 1,
+                    ref error,
+                } => assert!(
+                    matches!(
+                        **error,
+                        Error::InvalidValue {
+                            argument: "ref_from_camera",
+                            ..
+                        }
+                    ),
+                    "{err}"
+                ),
+                _ => panic!("{method:?} {big}: {err}"),
+            }
+        }
+        // The same views at a bounded distance still calibrate, finitely.
+        let c = calibrate_hand_eye(&base_from_hand, &exact, method).unwrap();
+        assert!(c.translation_residual.is_finite() && c.rotation_residual_deg.is_finite());
+        assert!(c.hand_from_camera.translation.iter().all(|v| v.is_finite()));
+    }
+}
