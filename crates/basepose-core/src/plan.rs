@@ -31,8 +31,9 @@
 //! `samples` configurations drawn uniformly within the limits from a fixed seed, plus
 //! `joints_now`; the best few (feasible ones by objective, then infeasible ones by their
 //! violation, so that a near miss can be repaired) are refined by a compass search (each
-//! joint ± a step, the step halved when nothing improves, down to `min_step`), which
-//! compares by violation first and objective second. For k > 1 the views are chosen
+//! joint ± a step, the step halved when nothing improves, down to `min_step` ≥
+//! [`MIN_STEP`], at most [`MAX_COMPASS_PASSES`] passes), which compares by violation
+//! first and objective second. For k > 1 the views are chosen
 //! greedily (view m minimises the objective of the information of views 1…m), then every
 //! view is refined once more with the others held.
 
@@ -69,7 +70,8 @@ pub struct PlanOptions {
     pub seed: u64,
     /// Sampled configurations refined by the compass search (per view).
     pub starts: usize,
-    /// Smallest joint step of the compass search (rad or length unit).
+    /// Smallest joint step of the compass search (rad or length unit), at least
+    /// [`MIN_STEP`].
     pub min_step: f64,
     /// Predict for f and S estimated from the images (one f, S shared by the k views, as
     /// [`crate::fuse::locate_base_multi`] without `focal_mm`/`scale`; `focal_mm` and
@@ -239,7 +241,7 @@ impl Planner<'_> {
         let mut best = self.score(&q, prior)?;
         let dof = q.len();
         let mut steps: Vec<f64> = (0..dof).map(|k| (0.1 * (self.hi[k] - self.lo[k])).min(0.5)).collect();
-        loop {
+        for _ in 0..MAX_COMPASS_PASSES {
             let mut improved = false;
             for k in 0..dof {
                 for dir in [1.0, -1.0] {
@@ -286,6 +288,15 @@ pub const MAX_VIEWS: usize = 64;
 /// The most random configurations a plan may sample.
 pub const MAX_SAMPLES: usize = 1_000_000;
 
+/// The smallest accepted `min_step`: below it the compass search only chases rounding
+/// noise (a subnormal min_step took 1,058 halvings, 746,760 passes and 5.9 million
+/// evaluations, 15 s, for one view; fuzz/regressions/multiview/).
+pub const MIN_STEP: f64 = 1e-12;
+
+/// The most passes (each joint ± its step) of one compass search: the repository's plans
+/// take at most 55, so this stops only a search crawling on rounding noise.
+pub const MAX_COMPASS_PASSES: usize = 1000;
+
 /// The k arm configurations (within limits, the whole target in view) that minimise the
 /// predicted planar base uncertainty of the fused estimate, by the Cramér-Rao bound
 /// (module doc), and the prediction for the current view `joints_now`. Lengths: target
@@ -310,6 +321,13 @@ pub fn plan_views(
     check_positive("scale", options.scale)?;
     crate::error::check_sigma_px(options.sigma_px)?;
     check_positive("min_step", options.min_step)?;
+    if options.min_step < MIN_STEP {
+        return Err(Error::InvalidValue {
+            argument: "min_step",
+            value: options.min_step,
+            reason: "must be at least MIN_STEP (1e-12)",
+        });
+    }
     check_finite("distortion", options.distortion.to_opencv().iter())?;
     if options.k == 0 || options.k > MAX_VIEWS {
         return Err(Error::InvalidValue {

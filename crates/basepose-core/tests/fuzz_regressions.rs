@@ -122,3 +122,61 @@ fn huge_hand_eye_translations_are_refused_instead_of_an_infinite_residual() {
         assert!(c.hand_from_camera.translation.iter().all(|v| v.is_finite()));
     }
 }
+
+/// fuzz/regressions/multiview/timeout-4d407d01…: plan_views with a subnormal min_step
+/// (2.9e-319) ran its compass search for 1,058 halvings and 746,760 passes (5.9 million
+/// evaluations, 15 s for one view) chasing rounding noise. min_step is now at least
+/// MIN_STEP (1e-12) and one search makes at most MAX_COMPASS_PASSES passes.
+#[test]
+fn tiny_plan_min_step_is_refused_and_the_compass_search_is_bounded() {
+    use basepose_core::plan::{MAX_COMPASS_PASSES, MIN_STEP};
+    use basepose_core::scene::ArmScene;
+    use basepose_core::{plan_views, PlanOptions};
+    let arm = ArmScene::paper_150_youbot().unwrap();
+    let options = |min_step: f64| PlanOptions {
+        focal_mm: 21.49609375,
+        k: 3,
+        samples: 0,
+        seed: 3,
+        starts: 1,
+        min_step,
+        ..Default::default()
+    };
+    let plan = |o: &PlanOptions| {
+        plan_views(
+            &arm.view.points,
+            &arm.view.sensor,
+            &arm.chain,
+            &arm.hand_from_camera,
+            &arm.ref_from_base,
+            &arm.joints,
+            o,
+        )
+    };
+    for min_step in [f64::from_bits(0xE_0000_0000), 1e-300, MIN_STEP / 2.0] {
+        let err = plan(&options(min_step)).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                Error::InvalidValue {
+                    argument: "min_step",
+                    ..
+                }
+            ),
+            "{err}"
+        );
+    }
+    // The smallest accepted step plans, with every search within its pass budget: k
+    // views, each searched greedily from (starts + joints_now) starts and once more with
+    // the others held, 2 evaluations per joint per pass.
+    let p = plan(&options(MIN_STEP)).unwrap();
+    let dof = arm.chain.dof();
+    let searches = 3 * (1 + 1) + 3;
+    assert!(
+        p.evaluations <= searches * (MAX_COMPASS_PASSES * 2 * dof + 1) + 1,
+        "{} evaluations",
+        p.evaluations
+    );
+    assert!(p.joints.iter().flatten().all(|v| v.is_finite()));
+    assert!(p.objective.is_finite() && p.predicted_std.0.is_finite());
+}
