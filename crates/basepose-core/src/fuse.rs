@@ -365,6 +365,13 @@ fn run_fused_lm(prob: &Fused, free: &[usize], x0: FState, opts: &LmOptions) -> R
 
 /// Input checks of [`locate_base_multi`]; returns every view's `(base_from_hand,
 /// base_from_camera)`.
+/// A pose argument: finite, its rotation rigid, its translation within ±MAX_COORDINATE.
+pub(crate) fn check_pose(argument: &'static str, pose: &Pose) -> Result<()> {
+    check_finite(argument, pose.rotation.iter().chain(pose.translation.iter()))?;
+    crate::rotation::check_rotation(argument, &pose.rotation, 1e-6)?;
+    crate::lines::check_magnitude(argument, pose.translation.iter(), crate::lines::MAX_COORDINATE)
+}
+
 fn check_views<PX, Q>(
     target_points: &[Vector3<f64>],
     observations: &[(PX, Q)],
@@ -385,14 +392,12 @@ where
         });
     }
     check_finite("target_points", target_points.iter().flat_map(|p| p.iter()))?;
-    check_finite(
-        "hand_from_camera",
-        hand_from_camera
-            .rotation
-            .iter()
-            .chain(hand_from_camera.translation.iter()),
-    )?;
-    crate::rotation::check_rotation("hand_from_camera", &hand_from_camera.rotation, 1e-6)?;
+    check_pose("hand_from_camera", hand_from_camera)?;
+    if let Some(c) = &options.commanded_ref_from_base {
+        // Unchecked, a NaN commanded rotation gave an Ok estimate with a NaN yaw correction
+        // (fuzz/regressions/multiview/).
+        check_pose("commanded_ref_from_base", c)?;
+    }
     if let Some(f) = options.focal_mm {
         check_positive("focal_mm", f)?;
     }
@@ -473,6 +478,8 @@ where
 /// target's, [`Error::JointCount`] / [`Error::JointLimit`] / [`Error::NonFinite`] for bad
 /// joints, or the single-view estimation error of that view; [`Error::LengthMismatch`]
 /// for a `joint_sigma` of the wrong length; [`Error::InvalidValue`] for bad options;
+/// [`Error::NonFinite`], [`Error::InvalidValue`] (beyond ±`MAX_COORDINATE`) or a rotation
+/// error for a bad `hand_from_camera` or `commanded_ref_from_base`;
 /// [`Error::NotConverged`] when no start converged; [`Error::Degenerate`] when σ cannot
 /// be estimated (no degrees of freedom left and no `sigma_px`).
 pub fn locate_base_multi<PX, Q>(

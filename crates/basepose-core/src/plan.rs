@@ -304,7 +304,8 @@ pub const MAX_COMPASS_PASSES: usize = 1000;
 ///
 /// # Errors
 /// [`Error::JointCount`] / [`Error::JointLimit`] / [`Error::NonFinite`] for a bad
-/// `joints_now`; [`Error::InvalidValue`] for bad options (k = 0, σ, f, S, margin);
+/// `joints_now`; [`Error::NonFinite`], [`Error::InvalidValue`] (beyond ±`MAX_COORDINATE`)
+/// or a rotation error for a bad `hand_from_camera` or `ref_from_base`; [`Error::InvalidValue`] for bad options (k = 0, σ, f, S, margin);
 /// [`Error::TooFewPoints`] for fewer than 3 target points; [`Error::NotFound`] when no
 /// configuration is feasible, with the counts of why (a point behind the camera, out of
 /// the image, the far side of the target).
@@ -317,6 +318,9 @@ pub fn plan_views(
     joints_now: &[f64],
     options: &PlanOptions,
 ) -> Result<ViewPlan> {
+    // Unchecked, a NaN pose makes every configuration infeasible or its score NaN.
+    crate::fuse::check_pose("hand_from_camera", hand_from_camera)?;
+    crate::fuse::check_pose("ref_from_base", ref_from_base)?;
     check_positive("focal_mm", options.focal_mm)?;
     check_positive("scale", options.scale)?;
     crate::error::check_sigma_px(options.sigma_px)?;

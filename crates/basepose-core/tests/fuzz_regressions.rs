@@ -180,3 +180,97 @@ fn tiny_plan_min_step_is_refused_and_the_compass_search_is_bounded() {
     assert!(p.joints.iter().flatten().all(|v| v.is_finite()));
     assert!(p.objective.is_finite() && p.predicted_std.0.is_finite());
 }
+
+/// fuzz/regressions/multiview/crash-a3fbbbca…: a commanded_ref_from_base with a NaN
+/// rotation (from a rotation vector whose norm overflows) was not checked, and
+/// locate_base_multi returned Ok with a NaN yaw in the planar correction. The commanded
+/// pose (and hand_from_camera) are now checked: finite, rigid, within ±MAX_COORDINATE.
+#[test]
+fn bad_commanded_base_pose_is_refused_instead_of_a_nan_correction() {
+    use basepose_core::lines::MAX_COORDINATE;
+    use basepose_core::scene::{ArmScene, SceneRng};
+    use basepose_core::{locate_base_multi, FuseOptions, Pose};
+    use nalgebra::{Vector2, Vector3};
+    let arm = ArmScene::paper_150_youbot().unwrap();
+    let views = arm.views_around(&mut SceneRng::new(31), 2, 0.25, 30.0).unwrap();
+    let obs: Vec<(Vec<Vector2<f64>>, Vec<f64>)> = views.iter().map(|(q, v)| (v.pixels.clone(), q.clone())).collect();
+    let nan_rotation = Pose::from_rotation_vector(Vector3::new(1e300, 1e300, 0.0), Vector3::zeros());
+    assert!(nan_rotation.rotation.iter().any(|v| v.is_nan()), "the fuzzer's pose");
+    let far = Pose {
+        translation: Vector3::new(2.0 * MAX_COORDINATE, 0.0, 0.0),
+        ..arm.ref_from_base
+    };
+    let run = |commanded: Pose, hand_from_camera: &Pose| {
+        let o = FuseOptions {
+            commanded_ref_from_base: Some(commanded),
+            ..FuseOptions::default()
+        };
+        locate_base_multi(
+            &arm.view.points,
+            &obs,
+            &arm.view.sensor,
+            &arm.chain,
+            hand_from_camera,
+            &o,
+        )
+    };
+    for bad in [nan_rotation, far] {
+        let err = run(bad, &arm.hand_from_camera).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                Error::NonFinite {
+                    argument: "commanded_ref_from_base",
+                    ..
+                } | Error::InvalidValue {
+                    argument: "commanded_ref_from_base",
+                    ..
+                }
+            ),
+            "{err}"
+        );
+        let err = run(arm.ref_from_base, &bad).unwrap_err();
+        assert!(err.to_string().contains("hand_from_camera"), "{err}");
+    }
+    // A valid commanded pose gives a finite correction (zero: it is the truth).
+    let b = run(arm.ref_from_base, &arm.hand_from_camera).unwrap();
+    let (dx, dy, dyaw) = b.correction.unwrap();
+    assert!(
+        dx.abs() < 1e-9 && dy.abs() < 1e-9 && dyaw.abs() < 1e-9,
+        "{:?}",
+        b.correction
+    );
+}
+
+/// Found alongside crash-a3fbbbca (same class, by review): plan_views did not check its
+/// pose arguments; a NaN `hand_from_camera` or `ref_from_base` is now refused by name.
+#[test]
+fn plan_views_refuses_bad_pose_arguments() {
+    use basepose_core::scene::ArmScene;
+    use basepose_core::{plan_views, PlanOptions, Pose};
+    use nalgebra::Vector3;
+    let arm = ArmScene::paper_150_youbot().unwrap();
+    let nan_rotation = Pose::from_rotation_vector(Vector3::new(1e300, 1e300, 0.0), Vector3::zeros());
+    let o = PlanOptions {
+        samples: 20,
+        starts: 1,
+        ..Default::default()
+    };
+    let plan = |hand_from_camera: &Pose, ref_from_base: &Pose| {
+        plan_views(
+            &arm.view.points,
+            &arm.view.sensor,
+            &arm.chain,
+            hand_from_camera,
+            ref_from_base,
+            &arm.joints,
+            &o,
+        )
+    };
+    let err = plan(&nan_rotation, &arm.ref_from_base).unwrap_err();
+    assert!(err.to_string().contains("hand_from_camera"), "{err}");
+    let err = plan(&arm.hand_from_camera, &nan_rotation).unwrap_err();
+    assert!(err.to_string().contains("ref_from_base"), "{err}");
+    let p = plan(&arm.hand_from_camera, &arm.ref_from_base).unwrap();
+    assert!(p.objective.is_finite());
+}
