@@ -50,8 +50,9 @@ cargo test -p basepose-core --lib end_to_end_base_error -- --nocapture 2>/dev/nu
   | grep -E "^base position RMS" >"$TARGET/accuracy-e2e.txt" || true
 cargo test -p basepose-core --lib -- --ignored hundred --nocapture 2>/dev/null \
   | grep -vE "^(running|test |$)|test result|Finished|Running" >"$TARGET/accuracy-detect.txt" || true
-cargo test -p basepose-core --lib -- --nocapture --test-threads 1 calibrate:: fuse:: plan:: handeye:: 2>/dev/null \
-  | grep -vE "^(running|test |$)|test result|Finished|Running" >"$TARGET/accuracy-multi.txt" || true
+cargo test -p basepose-core --lib -- --nocapture --test-threads 1 calibrate:: fuse:: plan:: handeye:: 2>&1 \
+  | sed -E "s/^test [^ ]+ \.\.\. //" | grep -vE "^(ok|running|test |$)|test result|Finished|Running" \
+  >"$TARGET/accuracy-multi.txt" || true
 # Schur complement against one dense Cholesky (criterion medians of benches/calibrate.rs).
 python3 - "$TARGET/criterion" >"$TARGET/calibrate-solvers.md" <<'PY' || true
 import json, pathlib, sys
