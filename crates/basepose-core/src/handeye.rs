@@ -49,11 +49,8 @@ use crate::camera::{project_with_jacobian, Intrinsics, Sensor};
 use crate::error::{check_finite, Error, Result};
 use crate::lines::{check_magnitude, MAX_COORDINATE};
 use crate::pose::{Pose, RIGID_TOLERANCE};
-use crate::refine::{estimate_camera, DistortionMode, EstimateOptions, LmOptions, LmReport, StartKind, StopReason};
+use crate::refine::{estimate_camera, DistortionMode, EstimateOptions, LmOptions, LmReport, StartKind};
 use crate::rotation::{check_rotation, exp_so3, log_so3, nearest_rotation, rotation_angle, skew};
-
-/// Damping above which LM gives up looking for a decrease.
-const MAX_DAMPING: f64 = 1e16;
 
 /// The hand-eye solver.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -573,101 +570,43 @@ impl Residuals for PixelResiduals<'_> {
     }
 }
 
+/// The hand-eye residuals as the shared Levenberg-Marquardt problem
+/// ([`crate::refine::lm_minimise`]) over (δθ_b, δt_b, δθ_x, δt_x).
+struct HandEyeLsq<'a>(&'a dyn Residuals);
+
+impl crate::refine::LeastSquares<12> for HandEyeLsq<'_> {
+    type State = Unknowns;
+    fn cost(&self, x: &Unknowns) -> Option<f64> {
+        self.0.cost(x)
+    }
+    fn linearise(&self, x: &Unknowns) -> Option<(SMatrix<f64, 12, 12>, SVector<f64, 12>, f64)> {
+        self.0.linearise(x)
+    }
+    fn apply(&self, x: &Unknowns, delta: &SVector<f64, 12>) -> Option<Unknowns> {
+        Some(x.apply(delta))
+    }
+    fn magnitude(&self, x: &Unknowns) -> SVector<f64, 12> {
+        SVector::from_fn(|k, _| match k {
+            3..=5 => x.ref_from_base.translation[k - 3].abs() + 1.0,
+            9..=11 => x.hand_from_camera.translation[k - 9].abs() + 1.0,
+            _ => 1.0,
+        })
+    }
+    fn zero_cost(&self) -> f64 {
+        1e-30 * self.0.count() as f64
+    }
+}
+
 /// Levenberg-Marquardt (Nielsen's damping update) on the 12 unknowns.
 fn refine(model: &dyn Residuals, x0: Unknowns, opts: &LmOptions) -> Result<(Unknowns, LmReport)> {
-    let Some((mut a, mut g, mut cost)) = model.linearise(&x0) else {
+    if model.linearise(&x0).is_none() {
         return Err(Error::Degenerate {
             what: "calibrate_hand_eye (refined)",
             reason: "the start puts a target point behind the camera".into(),
         });
-    };
-    let mut x = x0;
-    let initial_cost = cost;
-    let mut lambda = opts.initial_damping;
-    let mut nu = 2.0;
-    let mut stop = StopReason::MaxIterations;
-    let mut iterations = 0;
-    let zero_cost = 1e-30 * model.count() as f64;
-    'outer: while iterations < opts.max_iterations {
-        if cost <= zero_cost {
-            stop = StopReason::CostConverged;
-            break;
-        }
-        let dmax = (0..12).map(|k| a[(k, k)]).fold(0.0, f64::max);
-        let gmax = (0..12)
-            .filter(|&k| a[(k, k)] > 0.0)
-            .map(|k| g[k].abs() / (a[(k, k)] * 2.0 * cost).sqrt())
-            .fold(0.0, f64::max);
-        if gmax <= opts.gradient_tolerance {
-            stop = StopReason::GradientConverged;
-            break;
-        }
-        iterations += 1;
-        let floor = 1e-12 * dmax.max(f64::MIN_POSITIVE);
-        loop {
-            let mut m = a;
-            let mut diag = SVector::<f64, 12>::zeros();
-            for k in 0..12 {
-                diag[k] = a[(k, k)].max(floor);
-                m[(k, k)] += lambda * diag[k];
-            }
-            let step = Cholesky::new(m).map(|c| -c.solve(&g));
-            let Some(delta) = step else {
-                lambda *= nu;
-                nu *= 2.0;
-                if lambda > MAX_DAMPING {
-                    stop = StopReason::NoFurtherDecrease;
-                    break 'outer;
-                }
-                continue;
-            };
-            let scale = |k: usize| match k {
-                3..=5 => x.ref_from_base.translation[k - 3].abs() + 1.0,
-                9..=11 => x.hand_from_camera.translation[k - 9].abs() + 1.0,
-                _ => 1.0,
-            };
-            let small = (0..12).all(|k| delta[k].abs() <= opts.step_tolerance * scale(k));
-            let cand = x.apply(&delta);
-            let accepted = model
-                .cost(&cand)
-                .filter(|c| *c < cost)
-                .and_then(|_| model.linearise(&cand));
-            match accepted {
-                Some((a2, g2, new_cost)) if new_cost < cost => {
-                    let predicted = 0.5 * (lambda * delta.component_mul(&diag).dot(&delta) - delta.dot(&g));
-                    let rho = (cost - new_cost) / predicted.max(f64::MIN_POSITIVE);
-                    let old = cost;
-                    x = cand;
-                    a = a2;
-                    g = g2;
-                    cost = new_cost;
-                    lambda *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
-                    nu = 2.0;
-                    if small {
-                        stop = StopReason::StepConverged;
-                        break 'outer;
-                    }
-                    if old - cost <= opts.cost_tolerance * old {
-                        stop = StopReason::CostConverged;
-                        break 'outer;
-                    }
-                    break;
-                }
-                _ => {
-                    if small {
-                        stop = StopReason::StepConverged;
-                        break 'outer;
-                    }
-                    lambda *= nu;
-                    nu *= 2.0;
-                    if lambda > MAX_DAMPING {
-                        stop = StopReason::NoFurtherDecrease;
-                        break 'outer;
-                    }
-                }
-            }
-        }
     }
+    let (x, run) = crate::refine::lm_minimise(&HandEyeLsq(model), x0, opts)?;
+    let (iterations, initial_cost, cost, stop) = (run.iterations, run.initial_cost, run.final_cost, run.stop);
     let report = LmReport {
         iterations,
         initial_cost,
