@@ -125,23 +125,7 @@ fn distortion_mode(obj: Option<&Bound<'_, PyAny>>) -> PyResult<DistortionMode> {
         return Ok(DistortionMode::None);
     };
     if o.is_instance_of::<pyo3::types::PyString>() || o.cast::<PyDistortionModel>().is_ok() {
-        return Ok(match PyDistortionModel::from_arg(o, "distortion")? {
-            PyDistortionModel::Radial => DistortionMode::Estimate {
-                k1k2: true,
-                tangential: false,
-                k3: false,
-            },
-            PyDistortionModel::RadialTangential => DistortionMode::Estimate {
-                k1k2: true,
-                tangential: true,
-                k3: false,
-            },
-            PyDistortionModel::Full => DistortionMode::Estimate {
-                k1k2: true,
-                tangential: true,
-                k3: true,
-            },
-        });
+        return Ok(PyDistortionModel::from_arg(o, "distortion")?.estimate_mode());
     }
     Ok(DistortionMode::Given(distortion_arg(Some(o))?))
 }

@@ -38,6 +38,22 @@ py_choice! {
     }
 }
 
+impl PyDistortionModel {
+    /// The core mode that estimates this model's coefficients.
+    pub fn estimate_mode(self) -> DistortionMode {
+        let (tangential, k3) = match self {
+            Self::Radial => (false, false),
+            Self::RadialTangential => (true, false),
+            Self::Full => (true, true),
+        };
+        DistortionMode::Estimate {
+            k1k2: true,
+            tangential,
+            k3,
+        }
+    }
+}
+
 /// Builds the options shared by `estimate_camera` and `estimate_camera_batch`.
 #[allow(clippy::too_many_arguments)]
 fn options(
@@ -66,23 +82,7 @@ fn options(
         }
         (Some(d), None) => DistortionMode::Given(distortion_arg(Some(d))?),
         (None, None) => DistortionMode::None,
-        (None, Some(e)) => match PyDistortionModel::from_arg(e, "estimate_distortion")? {
-            PyDistortionModel::Radial => DistortionMode::Estimate {
-                k1k2: true,
-                tangential: false,
-                k3: false,
-            },
-            PyDistortionModel::RadialTangential => DistortionMode::Estimate {
-                k1k2: true,
-                tangential: true,
-                k3: false,
-            },
-            PyDistortionModel::Full => DistortionMode::Estimate {
-                k1k2: true,
-                tangential: true,
-                k3: true,
-            },
-        },
+        (None, Some(e)) => PyDistortionModel::from_arg(e, "estimate_distortion")?.estimate_mode(),
     };
     finite(&[("loss_scale_px", loss_scale_px)])?;
     let loss = match PyLoss::from_opt(loss, "loss", PyLoss::None)? {
