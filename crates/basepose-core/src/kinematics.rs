@@ -12,10 +12,12 @@
 //! built, and `M_i` is a rotation about (revolute, continuous) or a translation along
 //! (prismatic) the joint axis, given in the joint frame. So the hot loop costs one rigid
 //! multiply per moving joint (9 multiplies when `F_i` is a pure translation) plus the
-//! joint motion itself; for an axis along ±x, ±y or ±z the motion is one `sincos` (musl's,
-//! via the `libm` crate: one argument reduction for both) and a mix of two rotation
-//! columns (12 multiplies). The sincos of all joints are computed before the product:
-//! they do not depend on it, so the processor overlaps them.
+//! joint motion itself; for an axis along ±x, ±y or ±z the motion is one `sincos` (a
+//! polynomial with one argument reduction for both, below one ulp; `lanes.rs`) and a mix
+//! of two rotation columns (12 multiplies). The sincos of all joints are computed before
+//! the product: they do not depend on it, so the processor overlaps them. Batches run the
+//! same code over four configurations at once, in SIMD registers, and give each row the
+//! bits of the single call.
 //!
 //! Example robots: [`examples`] (UR5-class and youBot-class arms, URDF files in
 //! `crates/basepose-core/data/robots/`).
@@ -48,6 +50,7 @@
 //! frame).
 
 pub mod examples;
+mod lanes;
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -58,9 +61,15 @@ use rayon::prelude::*;
 use crate::error::{check_limit, Error, Result};
 use crate::pose::Pose;
 use crate::rotation::{self, rot_x, rot_z};
+use lanes::Frames;
 
 /// Batches with at least this many configurations are computed in parallel.
 const PARALLEL_MIN_ROWS: usize = 4096;
+/// Configurations computed together by the batch kernel (four f64 lanes: two SSE2 or one
+/// AVX register each).
+const BLOCK_ROWS: usize = 4;
+/// Rows per parallel work item of a batch (a multiple of [`BLOCK_ROWS`]).
+const CHUNK_ROWS: usize = 1024;
 
 /// The most moving joints a chain may have (URDF or DH); the arms this serves have 5–7.
 /// A longer chain is refused with [`Error::TooLarge`] rather than built.
@@ -354,16 +363,26 @@ impl Fixed {
             }
         }
     }
-}
 
-/// `(a, b) ← (c·a + s·b, c·b − s·a)`: right-multiplying a rotation by an elementary
-/// rotation mixes two of its columns (x: columns 1, 2; y: 2, 0; z: 0, 1).
-#[inline(always)]
-fn mix(a: &mut [f64; 3], b: &mut [f64; 3], c: f64, s: f64) {
-    for k in 0..3 {
-        let (x, y) = (a[k], b[k]);
-        a[k] = c * x + s * y;
-        b[k] = c * y - s * x;
+    /// `acc · self` in every lane (the operations of [`Fixed::after`]).
+    #[inline(always)]
+    fn after_lanes<const N: usize>(&self, acc: &Frames<N>) -> Frames<N> {
+        let mut t = acc.rotate(&self.frame.t);
+        for (tk, ak) in t.iter_mut().zip(&acc.t) {
+            for (v, a) in tk.iter_mut().zip(ak) {
+                *v += a;
+            }
+        }
+        let r = if self.identity {
+            acc.r
+        } else {
+            [
+                acc.rotate(&self.frame.r[0]),
+                acc.rotate(&self.frame.r[1]),
+                acc.rotate(&self.frame.r[2]),
+            ]
+        };
+        Frames { r, t }
     }
 }
 
@@ -414,65 +433,64 @@ impl Motion {
         )
     }
 
-    /// `(sin, cos)` of the signed angle of an axis-aligned revolute joint (else unused).
+    /// `(sin, cos)` of the signed angle of an axis-aligned revolute joint in each lane
+    /// (unused by the other motions).
     #[inline(always)]
-    fn sincos(&self, q: f64) -> (f64, f64) {
+    fn sincos<const N: usize>(&self, q: &[f64; N]) -> ([f64; N], [f64; N]) {
         match *self {
-            Motion::RotX(sign) | Motion::RotY(sign) | Motion::RotZ(sign) => libm::sincos(sign * q),
-            _ => (0.0, 1.0),
+            Motion::RotX(sign) | Motion::RotY(sign) | Motion::RotZ(sign) => lanes::sincos(q.map(|v| sign * v)),
+            _ => ([0.0; N], [1.0; N]),
         }
     }
 
-    /// [`Motion::apply`] with the `sincos` already computed.
+    /// `frame ← frame · M(q)` in every lane, touching only what the motion changes: with
+    /// `(sin, cos)` from [`Motion::sincos`], 12 multiplies for an axis-aligned revolute
+    /// joint (right-multiplying by an elementary rotation mixes two rotation columns: x:
+    /// columns 1, 2; y: 2, 0; z: 0, 1), 3 for a prismatic one.
     #[inline(always)]
-    fn apply_sc(&self, f: &mut Frame, q: f64, (s, c): (f64, f64)) {
-        let [c0, c1, c2] = &mut f.r;
+    fn apply_lanes<const N: usize>(&self, f: &mut Frames<N>, q: &[f64; N], (s, c): &([f64; N], [f64; N])) {
         match *self {
-            Motion::RotX(_) => mix(c1, c2, c, s),
-            Motion::RotY(_) => mix(c2, c0, c, s),
-            Motion::RotZ(_) => mix(c0, c1, c, s),
-            _ => self.apply(f, q),
-        }
-    }
-
-    /// `frame ← frame · M(q)`, touching only what the motion changes: one `sincos` and
-    /// 12 multiplies for an axis-aligned revolute joint, 3 for a prismatic one.
-    #[inline(always)]
-    fn apply(&self, f: &mut Frame, q: f64) {
-        let [c0, c1, c2] = &mut f.r;
-        match *self {
-            Motion::RotX(sign) => {
-                let (s, c) = libm::sincos(sign * q);
-                mix(c1, c2, c, s);
+            Motion::RotX(_) => {
+                let [_, c1, c2] = &mut f.r;
+                lanes::mix(c1, c2, c, s);
             }
-            Motion::RotY(sign) => {
-                let (s, c) = libm::sincos(sign * q);
-                mix(c2, c0, c, s);
+            Motion::RotY(_) => {
+                let [c0, _, c2] = &mut f.r;
+                lanes::mix(c2, c0, c, s);
             }
-            Motion::RotZ(sign) => {
-                let (s, c) = libm::sincos(sign * q);
-                mix(c0, c1, c, s);
+            Motion::RotZ(_) => {
+                let [c0, c1, _] = &mut f.r;
+                lanes::mix(c0, c1, c, s);
             }
             Motion::RotGeneral(a) => {
-                let m = rotation::exp_so3(&(Vector3::from(a) * q)).data.0;
-                let rot = Frame { r: f.r, t: [0.0; 3] };
-                f.r = [rot.rotate(&m[0]), rot.rotate(&m[1]), rot.rotate(&m[2])];
+                for (l, &ql) in q.iter().enumerate() {
+                    let m = rotation::exp_so3(&(Vector3::from(a) * ql)).data.0;
+                    let (r, _) = f.lane(l);
+                    let rot = Frame { r, t: [0.0; 3] };
+                    for (col, mj) in f.r.iter_mut().zip(&m) {
+                        for (entry, v) in col.iter_mut().zip(rot.rotate(mj)) {
+                            entry[l] = v;
+                        }
+                    }
+                }
             }
-            Motion::SlideX(sign) => slide(&mut f.t, c0, sign * q),
-            Motion::SlideY(sign) => slide(&mut f.t, c1, sign * q),
-            Motion::SlideZ(sign) => slide(&mut f.t, c2, sign * q),
+            Motion::SlideX(sign) => lanes::slide(&mut f.t, &f.r[0], &q.map(|v| sign * v)),
+            Motion::SlideY(sign) => lanes::slide(&mut f.t, &f.r[1], &q.map(|v| sign * v)),
+            Motion::SlideZ(sign) => lanes::slide(&mut f.t, &f.r[2], &q.map(|v| sign * v)),
             Motion::SlideGeneral(a) => {
-                let d = Frame { r: f.r, t: [0.0; 3] }.rotate(&a);
-                slide(&mut f.t, &d, q);
+                let d = f.rotate(&a);
+                lanes::slide(&mut f.t, &d, q);
             }
         }
     }
-}
 
-#[inline(always)]
-fn slide(t: &mut [f64; 3], direction: &[f64; 3], q: f64) {
-    for k in 0..3 {
-        t[k] += direction[k] * q;
+    /// `frame ← frame · M(q)` for one frame (the lane code with one lane, so that link
+    /// frames and the Jacobian see the bits of `base_from_tip`).
+    fn apply(&self, f: &mut Frame, q: f64) {
+        let mut one = Frames::<1>::splat(&f.r, &f.t);
+        let q = [q];
+        self.apply_lanes(&mut one, &q, &self.sincos(&q));
+        (f.r, f.t) = one.lane(0);
     }
 }
 
@@ -857,34 +875,99 @@ impl SerialChain {
         self.fk_frame(q).to_pose()
     }
 
-    /// [`SerialChain::fk_raw`] as the hot loop's own [`Frame`].
+    /// [`SerialChain::fk_raw`] as the hot loop's own [`Frame`]: the lane kernel with one
+    /// lane, so that a batch row and the single call agree to the bit.
     #[inline]
     fn fk_frame(&self, q: &[f64]) -> Frame {
-        const N: usize = 8;
-        let (Some((first, rest)), Some((&q0, q_rest))) = (self.hot.split_first(), q.split_first()) else {
-            return self.tip.frame;
+        let (r, t) = self.fk_lanes::<1>(|i| [q[i]]).lane(0);
+        Frame { r, t }
+    }
+
+    /// Forward kinematics of `N` configurations at once; `q(i)` gives joint i's value in
+    /// each lane.
+    #[inline(always)]
+    fn fk_lanes<const N: usize>(&self, q: impl Fn(usize) -> [f64; N]) -> Frames<N> {
+        const PRE: usize = 8;
+        let Some((first, rest)) = self.hot.split_first() else {
+            return Frames::splat(&self.tip.frame.r, &self.tip.frame.t);
         };
-        if self.hot.len() <= N {
+        let mut acc = Frames::splat(&first.before.frame.r, &first.before.frame.t);
+        if self.hot.len() <= PRE {
             // All sincos first: they do not depend on the product, so they pipeline.
-            let mut sc = [(0.0, 1.0); N];
-            for ((slot, h), &qi) in sc.iter_mut().zip(&self.hot).zip(q) {
-                *slot = h.motion.sincos(qi);
+            let mut qs = [[0.0; N]; PRE];
+            let mut sc = [([0.0; N], [1.0; N]); PRE];
+            for (i, ((qi, sci), h)) in qs.iter_mut().zip(&mut sc).zip(&self.hot).enumerate() {
+                *qi = q(i);
+                *sci = h.motion.sincos(qi);
             }
-            let mut acc = first.before.frame;
-            first.motion.apply_sc(&mut acc, q0, sc[0]);
-            for ((h, &qi), &sci) in self.hot.iter().zip(q).zip(&sc).skip(1) {
-                acc = h.before.after(&acc);
-                h.motion.apply_sc(&mut acc, qi, sci);
+            first.motion.apply_lanes(&mut acc, &qs[0], &sc[0]);
+            for ((h, qi), sci) in rest.iter().zip(&qs[1..]).zip(&sc[1..]) {
+                acc = h.before.after_lanes(&acc);
+                h.motion.apply_lanes(&mut acc, qi, sci);
             }
-            return self.tip.after(&acc);
+        } else {
+            let q0 = q(0);
+            first.motion.apply_lanes(&mut acc, &q0, &first.motion.sincos(&q0));
+            for (i, h) in rest.iter().enumerate() {
+                acc = h.before.after_lanes(&acc);
+                let qi = q(i + 1);
+                h.motion.apply_lanes(&mut acc, &qi, &h.motion.sincos(&qi));
+            }
         }
-        let mut acc = first.before.frame;
-        first.motion.apply(&mut acc, q0);
-        for (h, &qi) in rest.iter().zip(q_rest) {
-            acc = h.before.after(&acc);
-            h.motion.apply(&mut acc, qi);
+        self.tip.after_lanes(&acc)
+    }
+
+    /// [`BLOCK_ROWS`] rows `q` into their 4×4 matrices `out`.
+    #[inline(always)]
+    fn fk_block(&self, q: &[f64], out: &mut [f64]) {
+        let dof = self.dof();
+        let f = self.fk_lanes::<BLOCK_ROWS>(|i| std::array::from_fn(|l| q[l * dof + i]));
+        for (l, m) in out.chunks_exact_mut(16).enumerate() {
+            write_matrix(m, f.lane(l));
         }
-        self.tip.after(&acc)
+    }
+
+    /// Rows `q` (whole rows of `dof` values) into row-major 4×4 matrices `out` (16 values
+    /// a row): blocks of [`BLOCK_ROWS`] through the lane kernel, the rest one by one.
+    /// Returns whether every row passes the checks ([`SerialChain::row_ok`]).
+    fn fk_rows_into(&self, q: &[f64], out: &mut [f64], check_limits: bool) -> bool {
+        let dof = self.dof().max(1);
+        let mut ok = true;
+        let mut q_blocks = q.chunks_exact(BLOCK_ROWS * dof);
+        let mut out_blocks = out.chunks_exact_mut(BLOCK_ROWS * 16);
+        for (qb, mb) in (&mut q_blocks).zip(&mut out_blocks) {
+            self.fk_block(qb, mb);
+            for row in qb.chunks_exact(dof) {
+                ok &= self.row_ok(row, check_limits);
+            }
+        }
+        for (row, m) in q_blocks
+            .remainder()
+            .chunks_exact(dof)
+            .zip(out_blocks.into_remainder().chunks_exact_mut(16))
+        {
+            let f = self.fk_frame(row);
+            write_matrix(m, (f.r, f.t));
+            ok &= self.row_ok(row, check_limits);
+        }
+        ok
+    }
+
+    /// `base_from_tip` of rows `q` (whole rows of `dof` values), blocks of
+    /// [`BLOCK_ROWS`] through the lane kernel, the rest one by one.
+    fn fk_rows_poses(&self, q: &[f64]) -> Vec<Pose> {
+        let dof = self.dof().max(1);
+        let mut out = Vec::with_capacity(q.len() / dof);
+        let mut blocks = q.chunks_exact(BLOCK_ROWS * dof);
+        for qb in &mut blocks {
+            let f = self.fk_lanes::<BLOCK_ROWS>(|i| std::array::from_fn(|l| qb[l * dof + i]));
+            for l in 0..BLOCK_ROWS {
+                let (r, t) = f.lane(l);
+                out.push(Frame { r, t }.to_pose());
+            }
+        }
+        out.extend(blocks.remainder().chunks_exact(dof).map(|row| self.fk_raw(row)));
+        out
     }
 
     /// Whether a row passes [`SerialChain::check_joints`] (its length is assumed): one
@@ -972,15 +1055,12 @@ impl SerialChain {
         }
         let rows = q_rows.len() / dof;
         if rows >= PARALLEL_MIN_ROWS {
-            let mut out = Vec::with_capacity(rows);
-            q_rows
-                .par_chunks_exact(dof)
-                .with_min_len(1024)
-                .map(|q| self.fk_raw(q))
-                .collect_into_vec(&mut out);
-            Ok(out)
+            Ok(q_rows
+                .par_chunks(dof * CHUNK_ROWS)
+                .flat_map_iter(|q| self.fk_rows_poses(q))
+                .collect())
         } else {
-            Ok(q_rows.chunks_exact(dof).map(|q| self.fk_raw(q)).collect())
+            Ok(self.fk_rows_poses(q_rows))
         }
     }
 
@@ -1007,35 +1087,20 @@ impl SerialChain {
                 got: format!("{} values", out.len()),
             });
         }
+        if rows == 0 {
+            return Ok(());
+        }
         // Each row is checked where it is computed (in parallel, branch-free); the error
         // of the first bad row is built afterwards.
         let check_limits = options.check_limits;
-        let write = |(q, m): (&[f64], &mut [f64])| -> bool {
-            let f = self.fk_frame(q);
-            let m: &mut [f64; 16] = match m.try_into() {
-                Ok(m) => m,
-                Err(_) => return false,
-            };
-            *m = [
-                f.r[0][0], f.r[1][0], f.r[2][0], f.t[0], //
-                f.r[0][1], f.r[1][1], f.r[2][1], f.t[1], //
-                f.r[0][2], f.r[1][2], f.r[2][2], f.t[2], //
-                0.0, 0.0, 0.0, 1.0,
-            ];
-            self.row_ok(q, check_limits)
-        };
         let all_ok = if rows >= PARALLEL_MIN_ROWS {
             q_rows
-                .par_chunks_exact(dof)
-                .zip(out.par_chunks_exact_mut(16))
-                .with_min_len(1024)
-                .map(write)
+                .par_chunks(dof * CHUNK_ROWS)
+                .zip(out.par_chunks_mut(16 * CHUNK_ROWS))
+                .map(|(q, m)| self.fk_rows_into(q, m, check_limits))
                 .reduce(|| true, |a, b| a & b)
         } else {
-            q_rows
-                .chunks_exact(dof.max(1))
-                .zip(out.chunks_exact_mut(16))
-                .fold(true, |ok, item| write(item) & ok)
+            self.fk_rows_into(q_rows, out, check_limits)
         };
         if !all_ok {
             for (row, q) in q_rows.chunks_exact(dof.max(1)).enumerate() {
@@ -1104,6 +1169,19 @@ impl SerialChain {
             }
         }
         Ok(j)
+    }
+}
+
+/// Writes `(rotation columns, translation)` as a row-major 4×4 homogeneous matrix.
+#[inline(always)]
+fn write_matrix(m: &mut [f64], (r, t): ([[f64; 3]; 3], [f64; 3])) {
+    if let Ok(m) = <&mut [f64; 16]>::try_from(m) {
+        *m = [
+            r[0][0], r[1][0], r[2][0], t[0], //
+            r[0][1], r[1][1], r[2][1], t[1], //
+            r[0][2], r[1][2], r[2][2], t[2], //
+            0.0, 0.0, 0.0, 1.0,
+        ];
     }
 }
 

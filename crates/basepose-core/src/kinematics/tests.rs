@@ -127,6 +127,12 @@ fn dh_chains_match_closed_form_products() {
             assert_eq!(chain.dof(), n);
             assert_eq!(chain.joint_kinds()[2], JointKind::Prismatic);
             assert_eq!(chain.joint_kinds()[0], JointKind::Continuous);
+            // The batch's lane kernel (blocks of four rows) gives the single calls' bits.
+            let flat: Vec<f64> = (0..9 * n).map(|_| rng.range(-2.0, 2.0)).collect();
+            let batch = chain.fk_batch(&flat).unwrap();
+            for (q, pose) in flat.chunks_exact(n).zip(&batch) {
+                assert_eq!(*pose, chain.base_from_tip(q).unwrap());
+            }
             for _ in 0..20 {
                 let q: Vec<f64> = (0..n).map(|_| rng.range(-2.0, 2.0)).collect();
                 let fk = chain.base_from_tip(&q).unwrap().to_matrix();
@@ -292,6 +298,38 @@ fn general_axes_and_urdf_products() {
         * slide(Vector3::new(0.0, 0.0, -1.0), q[3]);
     assert_pose_eq(&chain.base_from_tip(&q).unwrap(), &expected, 1e-14);
     assert_relative_eq!(chain.joint_axes()[2], Vector3::new(0.0, -1.0, 0.0));
+}
+
+#[test]
+fn lane_kernel_rows_equal_single_calls_for_every_motion_kind() {
+    // The general chain has general-axis and axis-aligned revolute and prismatic joints;
+    // 4·k + 3 rows exercise both the four-lane blocks and the one-by-one remainder, and a
+    // continuous joint far beyond the polynomial's range takes the libm fallback in one lane.
+    let chain = SerialChain::from_urdf_str(GENERAL_URDF, "a", "e").unwrap();
+    let mut rng = SceneRng::new(12);
+    let rows = 4 * 5 + 3;
+    let mut flat: Vec<f64> = (0..rows)
+        .flat_map(|_| {
+            [
+                rng.range(-2.0, 2.0),
+                rng.range(-0.5, 0.5),
+                rng.range(-9.0, 9.0),
+                rng.range(-0.5, 0.5),
+            ]
+        })
+        .collect();
+    flat[4 * 6 + 2] = 3.0e6;
+    let poses = chain.fk_batch(&flat).unwrap();
+    let mut out = vec![0.0; 16 * rows];
+    chain.fk_batch_into(&flat, &FkOptions::default(), &mut out).unwrap();
+    for ((q, pose), m) in flat.chunks_exact(4).zip(&poses).zip(out.chunks_exact(16)) {
+        let single = chain.base_from_tip(q).unwrap();
+        assert_eq!(*pose, single, "row {q:?}");
+        let h = single.to_matrix();
+        for (k, v) in m.iter().enumerate() {
+            assert_eq!(v.to_bits(), h[(k / 4, k % 4)].to_bits(), "row {q:?} entry {k}");
+        }
+    }
 }
 
 /// Central differences of FK, angular part in the base frame.

@@ -1,0 +1,76 @@
+//! Forward kinematics under a profiler: `cargo run --release --example fk_profile -- MODE`
+//! with MODE `single` (100,000 single calls) or `batch` (one batch of 100,000 rows), on the
+//! UR5-class example arm; run it under `valgrind --tool=callgrind` with
+//! `RAYON_NUM_THREADS=1` for instruction counts that do not depend on the machine's load.
+#![allow(clippy::expect_used, clippy::unwrap_used)]
+
+use basepose_core::kinematics::examples::ur5;
+use basepose_core::kinematics::FkOptions;
+use basepose_core::scene::SceneRng;
+
+fn main() {
+    let mode = std::env::args().nth(1).unwrap_or_else(|| "batch".into());
+    let chain = ur5().expect("UR5 example parses");
+    let rows = 100_000;
+    let mut rng = SceneRng::new(1);
+    let q: Vec<f64> = (0..rows * 6).map(|_| rng.range(-3.0, 3.0)).collect();
+    let mut out = vec![0.0; 16 * rows];
+    let mut checksum = 0.0;
+    match mode.as_str() {
+        "time" => {
+            // Minimum over many short repeats: an estimate of the unloaded per-row cost
+            // on a shared machine (single calls, and one-thread batches of 1,024 rows).
+            let block = 1024;
+            let best = |f: &mut dyn FnMut()| {
+                (0..2000)
+                    .map(|_| {
+                        let t = std::time::Instant::now();
+                        f();
+                        t.elapsed().as_secs_f64() * 1e9 / block as f64
+                    })
+                    .fold(f64::INFINITY, f64::min)
+            };
+            let (qb, ob) = (&q[..6 * block], &mut out[..16 * block]);
+            let single = best(&mut || {
+                for row in qb.chunks_exact(6) {
+                    checksum += chain
+                        .base_from_tip(std::hint::black_box(row))
+                        .expect("in limits")
+                        .translation
+                        .x;
+                }
+            });
+            let batch = best(&mut || {
+                chain
+                    .fk_batch_into(std::hint::black_box(qb), &FkOptions::default(), ob)
+                    .expect("in limits");
+            });
+            println!("per row: single {single:.1} ns, batch {batch:.1} ns");
+            let whole = (0..30)
+                .map(|_| {
+                    let t = std::time::Instant::now();
+                    chain
+                        .fk_batch_into(std::hint::black_box(&q), &FkOptions::default(), &mut out)
+                        .expect("in limits");
+                    t.elapsed().as_secs_f64() * 1e3
+                })
+                .fold(f64::INFINITY, f64::min);
+            println!(
+                "batch of {rows}: {whole:.2} ms (best of 30, {} threads)",
+                rayon::current_num_threads()
+            );
+        }
+        "single" => {
+            for row in q.chunks_exact(6) {
+                checksum += chain.base_from_tip(row).expect("in limits").translation.x;
+            }
+        }
+        _ => {
+            chain
+                .fk_batch_into(&q, &FkOptions::default(), &mut out)
+                .expect("in limits");
+            checksum = out.iter().sum();
+        }
+    }
+    println!("{mode}: checksum {checksum:.12}");
+}
