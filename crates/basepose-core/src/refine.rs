@@ -39,6 +39,20 @@
 //! (Schweighofer & Pinz 2006). With f and S known the starts are the plane homography and
 //! the calibrated DLT of [`crate::pnp`] (and the flip of the best).
 //!
+//! Every start is considered, but a later one stops early when it heads into the basin of
+//! a minimum already found (the cost falls along the chord to it), or when after two
+//! iterations (one, if the Gauss-Newton model agrees) its cost is still above both 10× the
+//! best minimum's `E₀` and `E₀ + 40σ²`, σ the larger of the given and the residual σ: its
+//! likelihood relative to the best is then below 4e-18, too small to win or to add to the
+//! ambiguity term below. Starts are pruned only against a plausible fit (residual σ at most
+//! 4× the given σ, or 1 px without one), since a start far above a wrong minimum may still
+//! reach the right one.
+//!
+//! Stopping: a step is kept when the cost falls; the run stops when an accepted step lowers
+//! the cost by less than `cost_tolerance` (relative), when every step component is below
+//! `step_tolerance` (relative to the coordinate), or when the gradient cosine is below
+//! `gradient_tolerance`. The Jacobian is not rebuilt after the step that ends the run.
+//!
 //! Covariance: `σ² (JᵀJ)⁻¹` at the optimum (J unweighted), σ the caller's `sigma_px` or
 //! `√(Σ‖rᵢ‖² / (2N − p))`. The inverse is taken on the Jacobi-scaled matrix; a
 //! direction the data do not determine (variance inflation above 1e10, or a singular
@@ -542,6 +556,35 @@ impl Problem<'_> {
         Some(0.5 * c)
     }
 
+    /// The cost evaluated as [`Problem::linearise`] does (the same arithmetic, through the
+    /// chart's centroid in the camera frame), so that LM compares costs of one formula:
+    /// near the affine limit (a far camera) the plain `Rᵀ(P − T)` of [`Problem::cost`]
+    /// differs from it by far more than the cost tolerance.
+    fn cost_in_chart(&self, st: &State, chart: &Chart) -> Option<f64> {
+        let intr = &st.intr;
+        let rc = st.pose.rotation.transpose();
+        let t = chart.centroid_in_camera(st);
+        let (fx, fy) = (intr.fx(&self.sensor), intr.fy(&self.sensor));
+        let zero = intr.distortion.is_zero();
+        let mut c = 0.0;
+        for (p, m) in self.points.iter().zip(self.pixels) {
+            let pc = rc * (p - chart.centroid) + t;
+            if !(pc.z > 0.0 && pc.z.is_finite()) {
+                return None;
+            }
+            let iz = 1.0 / pc.z;
+            let n = Vector2::new(pc.x * iz, pc.y * iz);
+            let nd = if zero {
+                n
+            } else {
+                intr.distortion.distort_with_jacobian(&n).0
+            };
+            let px = Vector2::new(fx * nd.x + self.sensor.cx, fy * nd.y + self.sensor.cy);
+            c += self.loss.rho((px - m).norm_squared()).0;
+        }
+        Some(0.5 * c)
+    }
+
     /// Fails with the first point behind the camera.
     fn check_front(&self, st: &State) -> Result<()> {
         for (index, p) in self.points.iter().enumerate() {
@@ -605,17 +648,40 @@ impl Problem<'_> {
         Some((a, g, 0.5 * c))
     }
 
-    /// Unweighted JᵀJ over all 13 parameters and Σ‖r‖².
-    fn normal_full(&self, st: &State) -> Result<(SMatrix<f64, FULL_PARAMETERS, FULL_PARAMETERS>, f64)> {
+    /// Unweighted JᵀJ on the `estimated` parameters (zero elsewhere: the covariance and
+    /// the ambiguity term only read that block) and Σ‖r‖². Only the upper triangle of the
+    /// block is accumulated (a 6×6 or 8×8 of the 13×13 in the usual models), then mirrored.
+    fn normal_full(
+        &self,
+        st: &State,
+        estimated: &[bool; FULL_PARAMETERS],
+    ) -> Result<(SMatrix<f64, FULL_PARAMETERS, FULL_PARAMETERS>, f64)> {
+        let mut idx = [0usize; FULL_PARAMETERS];
+        let mut p = 0;
+        for (k, _) in estimated.iter().enumerate().filter(|(_, &e)| e) {
+            idx[p] = k;
+            p += 1;
+        }
+        let idx = &idx[..p];
         let mut a = SMatrix::<f64, FULL_PARAMETERS, FULL_PARAMETERS>::zeros();
         let mut ss = 0.0;
-        for (index, (p, m)) in self.points.iter().zip(self.pixels).enumerate() {
-            let Some((px, j)) = project_with_full_jacobian(&self.sensor, &st.intr, &st.pose, p) else {
-                let depth = st.pose.inverse_transform_point(p).z;
+        for (index, (pt, m)) in self.points.iter().zip(self.pixels).enumerate() {
+            let Some((px, j)) = project_with_full_jacobian(&self.sensor, &st.intr, &st.pose, pt) else {
+                let depth = st.pose.inverse_transform_point(pt).z;
                 return Err(Error::BehindCamera { index, depth });
             };
             ss += (px - m).norm_squared();
-            a += j.transpose() * j;
+            for (c, &kc) in idx.iter().enumerate() {
+                let (u, v) = (j[(0, kc)], j[(1, kc)]);
+                for &kr in &idx[..=c] {
+                    a[(kr, kc)] += j[(0, kr)] * u + j[(1, kr)] * v;
+                }
+            }
+        }
+        for (c, &kc) in idx.iter().enumerate() {
+            for &kr in &idx[..c] {
+                a[(kc, kr)] = a[(kr, kc)];
+            }
         }
         Ok((a, ss))
     }
@@ -632,12 +698,24 @@ pub(crate) struct LmCore {
     pub(crate) final_cost: f64,
     /// Why it stopped.
     pub(crate) stop: StopReason,
-    /// The run was stopped on its way into the basin of an already converged minimum.
+    /// The run was stopped early, not at a minimum: on its way into the basin of an
+    /// already converged minimum, or pruned as far above the best one.
     pub(crate) merged: bool,
 }
 
 /// Iterations a start runs before it may be merged into a known minimum.
 const MERGE_AFTER_ITERATIONS: usize = 2;
+/// Iterations a start runs before it is pruned when its cost is still far above the best
+/// minimum (after one, only when the Gauss-Newton model agrees).
+const PRUNE_AFTER_ITERATIONS: usize = 2;
+/// A start is pruned when its reachable cost stays above the best minimum's `E₀` by
+/// more than this many σ² (and above 10 E₀): its likelihood relative to the best,
+/// `exp(−ΔE/σ²)` < 4e-18, is far below [`AMBIGUITY_MIN_WEIGHT`], so it could neither win
+/// nor add to the ambiguity term.
+const PRUNE_SIGMAS2: f64 = 40.0;
+/// Without a given σ, starts are pruned only against a minimum whose residual σ is at
+/// most this (px): a worse fit may be a wrong minimum.
+const PRUNE_MAX_RESIDUAL_PX: f64 = 1.0;
 /// Chord samples (fractions of the way) of the merge test.
 const MERGE_CHORD: [f64; 4] = [0.2, 0.4, 0.6, 0.8];
 
@@ -695,6 +773,11 @@ pub(crate) trait LeastSquares<const P: usize> {
     fn heads_to_known(&self, _x: &Self::State, _cost: f64) -> bool {
         false
     }
+    /// A cost above which a run is abandoned after a few iterations (the multi-start's
+    /// pruning of starts far above the best minimum); never by default.
+    fn prune_above(&self) -> f64 {
+        f64::INFINITY
+    }
 }
 
 /// The camera refinement as a [`LeastSquares`] problem in the object-centred chart.
@@ -703,12 +786,13 @@ struct CameraLsq<'a, 'p, const P: usize> {
     chart: Chart,
     idx: &'a [usize; P],
     known: &'a [(State, f64)],
+    prune_above: f64,
 }
 
 impl<const P: usize> LeastSquares<P> for CameraLsq<'_, '_, P> {
     type State = State;
     fn cost(&self, x: &State) -> Option<f64> {
-        self.prob.cost(x)
+        self.prob.cost_in_chart(x, &self.chart)
     }
     fn linearise(&self, x: &State) -> Option<(SMatrix<f64, P, P>, SVector<f64, P>, f64)> {
         self.prob.linearise(x, &self.chart, self.idx)
@@ -723,6 +807,9 @@ impl<const P: usize> LeastSquares<P> for CameraLsq<'_, '_, P> {
         // A cost of 1e-30 px² per point is exact data to double precision.
         1e-30 * self.prob.points.len() as f64
     }
+    fn prune_above(&self) -> f64 {
+        self.prune_above
+    }
     fn heads_to_known(&self, x: &State, cost: f64) -> bool {
         self.known
             .iter()
@@ -736,6 +823,7 @@ fn levenberg_marquardt<const P: usize>(
     x0: State,
     opts: &LmOptions,
     known: &[(State, f64)],
+    prune_above: f64,
 ) -> Result<(State, LmCore)> {
     prob.check_front(&x0)?;
     let n = prob.points.len().max(1) as f64;
@@ -750,6 +838,7 @@ fn levenberg_marquardt<const P: usize>(
             chart,
             idx,
             known,
+            prune_above,
         },
         x0,
         opts,
@@ -803,9 +892,30 @@ pub(crate) fn lm_minimise<const P: usize, M: LeastSquares<P>>(
             stop = StopReason::GradientConverged;
             break;
         }
-        iterations += 1;
         // Columns that do not act on the data get a small floor so the system stays SPD.
         let floor = 1e-12 * dmax.max(f64::MIN_POSITIVE);
+        if iterations >= PRUNE_AFTER_ITERATIONS && cost > model.prune_above() {
+            merged = true;
+            stop = StopReason::CostConverged;
+            break;
+        }
+        if iterations >= 1 && cost > model.prune_above() {
+            // After one step: pruned already when even twice the undamped model's decrease
+            // ½ gᵀA⁻¹g cannot bring the cost below the bound.
+            let mut m = a;
+            for k in 0..P {
+                m[(k, k)] = a[(k, k)].max(floor);
+            }
+            if let Some(ch) = Cholesky::new(m) {
+                let gn_decrease = 0.5 * g.dot(&ch.solve(&g));
+                if cost - 2.0 * gn_decrease > model.prune_above() {
+                    merged = true;
+                    stop = StopReason::CostConverged;
+                    break;
+                }
+            }
+        }
+        iterations += 1;
         loop {
             let mut diag = SVector::<f64, P>::zeros();
             let mut m = a;
@@ -824,45 +934,52 @@ pub(crate) fn lm_minimise<const P: usize, M: LeastSquares<P>>(
             };
             let delta = -ch.solve(&g);
             let small = (0..P).all(|k| delta[k].abs() <= opts.step_tolerance * xv[k]);
-            // The cost alone decides; the Jacobian is only built for an accepted step.
+            // The cost alone decides; the Jacobian is only built for an accepted step that
+            // does not end the run (the last linearisation would only be thrown away).
             let cand = model
                 .apply(&x, &delta)
-                .filter(|c| model.cost(c).is_some_and(|new_cost| new_cost < cost));
-            let lin = cand.as_ref().and_then(|c| model.linearise(c));
-            match (cand, lin) {
-                (Some(c), Some((a2, g2, new_cost))) if new_cost < cost => {
+                .and_then(|c| model.cost(&c).filter(|new_cost| *new_cost < cost).map(|nc| (c, nc)));
+            if let Some((c, new_cost)) = cand {
+                let done = if small {
+                    Some(StopReason::StepConverged)
+                } else if cost - new_cost <= opts.cost_tolerance * cost {
+                    Some(StopReason::CostConverged)
+                } else {
+                    None
+                };
+                let lin = match done {
+                    Some(_) => None,
+                    None => model.linearise(&c).filter(|l| l.2 < cost),
+                };
+                if done.is_some() || lin.is_some() {
                     let predicted = 0.5 * (lambda * delta.component_mul(&diag).dot(&delta) - delta.dot(&g));
                     let rho = (cost - new_cost) / predicted.max(f64::MIN_POSITIVE);
-                    let old = cost;
                     x = c;
-                    xv = model.magnitude(&x);
-                    a = a2;
-                    g = g2;
                     cost = new_cost;
+                    if let Some(reason) = done {
+                        stop = reason;
+                        break 'outer;
+                    }
+                    if let Some((a2, g2, lin_cost)) = lin {
+                        a = a2;
+                        g = g2;
+                        cost = lin_cost;
+                    }
+                    xv = model.magnitude(&x);
                     lambda *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
                     nu = 2.0;
-                    if small {
-                        stop = StopReason::StepConverged;
-                        break 'outer;
-                    }
-                    if old - cost <= opts.cost_tolerance * old {
-                        stop = StopReason::CostConverged;
-                        break 'outer;
-                    }
                     break;
                 }
-                _ => {
-                    if small {
-                        stop = StopReason::StepConverged;
-                        break 'outer;
-                    }
-                    lambda *= nu;
-                    nu *= 2.0;
-                    if lambda > MAX_DAMPING {
-                        stop = StopReason::NoFurtherDecrease;
-                        break 'outer;
-                    }
-                }
+            }
+            if small {
+                stop = StopReason::StepConverged;
+                break 'outer;
+            }
+            lambda *= nu;
+            nu *= 2.0;
+            if lambda > MAX_DAMPING {
+                stop = StopReason::NoFurtherDecrease;
+                break 'outer;
             }
         }
     }
@@ -880,7 +997,7 @@ pub(crate) fn lm_minimise<const P: usize, M: LeastSquares<P>>(
 
 /// LM on the free parameters `free` (indices into the 13), dispatched to a fixed size.
 fn run_lm(prob: &Problem, free: &[usize], x0: State, opts: &LmOptions) -> Result<(State, LmCore)> {
-    run_lm_merging(prob, free, x0, opts, &[])
+    run_lm_merging(prob, free, x0, opts, &[], f64::INFINITY)
 }
 
 /// [`run_lm`] that stops early (`merged`) once the run heads into the basin of one of the
@@ -891,6 +1008,7 @@ fn run_lm_merging(
     x0: State,
     opts: &LmOptions,
     known: &[(State, f64)],
+    prune_above: f64,
 ) -> Result<(State, LmCore)> {
     macro_rules! dispatch {
         ($($p:literal),*) => {
@@ -898,7 +1016,7 @@ fn run_lm_merging(
                 $($p => {
                     let mut idx = [0usize; $p];
                     idx.copy_from_slice(free);
-                    levenberg_marquardt::<$p>(prob, &idx, x0, opts, known)
+                    levenberg_marquardt::<$p>(prob, &idx, x0, opts, known, prune_above)
                 })*
                 n => Err(Error::Degenerate {
                     what: "refinement",
@@ -1148,12 +1266,29 @@ fn multi_start(
     starts: Vec<(StartKind, State)>,
     axes: &Axes,
     opts: &LmOptions,
+    sigma_px: Option<f64>,
 ) -> Result<(Refined, usize, Vec<State>)> {
     let mut runs = Runs::default();
     // Converged minima so far: a later start heading into one of them is stopped there.
     let mut known: Vec<(State, f64)> = Vec::with_capacity(3);
+    let dof = (2 * prob.points.len()).saturating_sub(free.len());
+    // The pruning bound of the next start (see PRUNE_SIGMAS2), from the best minimum so
+    // far and the larger of the given σ and the residual's. None with a robust loss (its
+    // cost is not a χ²), without a σ, or when the best minimum is itself a misfit (its
+    // residual σ above MISFIT_RATIO times the given σ, or above PRUNE_MAX_RESIDUAL_PX
+    // without one): a start far above a wrong minimum may still reach the right one.
+    let prune_above = |known: &[(State, f64)]| {
+        let best = known.iter().map(|k| k.1).fold(f64::INFINITY, f64::min);
+        let residual_var = if dof > 0 { 2.0 * best / dof as f64 } else { 0.0 };
+        let plausible = residual_var.sqrt() <= sigma_px.map_or(PRUNE_MAX_RESIDUAL_PX, |s| MISFIT_RATIO * s);
+        let var = residual_var.max(sigma_px.map_or(0.0, |s| s * s));
+        if prob.loss != RobustLoss::None || !best.is_finite() || !(var > 0.0) || !plausible {
+            return f64::INFINITY;
+        }
+        (10.0 * best).max(best + PRUNE_SIGMAS2 * var)
+    };
     for (start, st) in starts {
-        let r = run_lm_merging(prob, free, st, opts, &known);
+        let r = run_lm_merging(prob, free, st, opts, &known, prune_above(&known));
         if let Ok((x, core)) = &r {
             if core.stop.converged() && !core.merged {
                 known.push((*x, core.final_cost));
@@ -1165,7 +1300,7 @@ fn multi_start(
     if let Some(b) = flip_from {
         if let Some(pose) = planar_flip_with_axes(&b.pose, axes) {
             let st = State { intr: b.intr, pose };
-            let r = run_lm_merging(prob, free, st, opts, &known);
+            let r = run_lm_merging(prob, free, st, opts, &known, prune_above(&known));
             if let Ok((x, core)) = &r {
                 if core.stop.converged() && !core.merged {
                     known.push((*x, core.final_cost));
@@ -1265,7 +1400,7 @@ fn finish(
     method: LineMethod,
 ) -> Result<CameraEstimate> {
     let st = won.state;
-    let (jtj, ss) = prob.normal_full(&st)?;
+    let (jtj, ss) = prob.normal_full(&st, &estimated)?;
     // An overflowing model (e.g. f/dx beyond f64 for a subnormal pixel pitch) gives an
     // infinite cost and NaN normal equations: an error, never an Ok with NaN in it.
     if !ss.is_finite() || jtj.iter().any(|v| !v.is_finite()) {
@@ -1486,7 +1621,7 @@ pub fn estimate_camera(
         sensor: *sensor,
         loss: options.lm.loss,
     };
-    let (won, refined, minima) = multi_start(&prob, &free, starts, &axes, &options.lm)?;
+    let (won, refined, minima) = multi_start(&prob, &free, starts, &axes, &options.lm, options.sigma_px)?;
     // Rivals of the winner: the other converged minima and its own planar flip (not
     // refined: at weak perspective the flip is a point of the same flat valley).
     let mut rivals = minima;
