@@ -605,6 +605,21 @@ impl Problem<'_> {
         chart: &Chart,
         idx: &[usize; P],
     ) -> Option<(SMatrix<f64, P, P>, SVector<f64, P>, f64)> {
+        if self.loss == RobustLoss::None && !chart.distortion_free && st.intr.distortion.is_zero() {
+            self.linearise_plain(st, chart, idx)
+        } else {
+            self.linearise_general(st, chart, idx)
+        }
+    }
+
+    /// [`Problem::linearise`] for any model and loss.
+    #[allow(clippy::type_complexity)]
+    fn linearise_general<const P: usize>(
+        &self,
+        st: &State,
+        chart: &Chart,
+        idx: &[usize; P],
+    ) -> Option<(SMatrix<f64, P, P>, SVector<f64, P>, f64)> {
         let mut a = SMatrix::<f64, P, P>::zeros();
         let mut g = SVector::<f64, P>::zeros();
         let mut c = 0.0;
@@ -638,6 +653,89 @@ impl Problem<'_> {
                 }
                 let gc = u * r.x + v * r.y;
                 g[col] += if sw != 1.0 { gc * sw } else { gc };
+            }
+        }
+        for col in 0..P {
+            for row in col + 1..P {
+                a[(row, col)] = a[(col, row)];
+            }
+        }
+        Some((a, g, 0.5 * c))
+    }
+
+    /// [`Problem::linearise`] without distortion or robust loss (the common model, and the
+    /// hot loop of the refinement): the eight chart columns of [`Chart::project`] written
+    /// out per point, with `∂pixel/∂p_c = [[fx/z, 0, −fx x/z²], [0, fy/z, −fy y/z²]]`, and
+    /// accumulated straight into the upper triangle of JᵀJ (no 2×13 intermediate).
+    #[allow(clippy::type_complexity)]
+    fn linearise_plain<const P: usize>(
+        &self,
+        st: &State,
+        chart: &Chart,
+        idx: &[usize; P],
+    ) -> Option<(SMatrix<f64, P, P>, SVector<f64, P>, f64)> {
+        let intr = &st.intr;
+        let sensor = &self.sensor;
+        let rc = st.pose.rotation.transpose();
+        let t = chart.centroid_in_camera(st);
+        let (fx, fy) = (intr.fx(sensor), intr.fy(sensor));
+        let (f, tz) = (intr.focal_mm, t.z);
+        let mut a = SMatrix::<f64, P, P>::zeros();
+        let mut g = SVector::<f64, P>::zeros();
+        let mut c = 0.0;
+        for (p, m) in self.points.iter().zip(self.pixels) {
+            let q = rc * (p - chart.centroid);
+            let pc = q + t;
+            if !(pc.z > 0.0 && pc.z.is_finite()) {
+                return None;
+            }
+            let iz = 1.0 / pc.z;
+            let n = Vector2::new(pc.x * iz, pc.y * iz);
+            let px = Vector2::new(fx * n.x + sensor.cx, fy * n.y + sensor.cy);
+            let r = px - m;
+            c += r.norm_squared();
+            // ∂pixel/∂p_c rows (a0, 0, a2) and (0, b1, b2).
+            let (a0, a2) = (fx * iz, -fx * n.x * iz);
+            let (b1, b2) = (fy * iz, -fy * n.y * iz);
+            let (du_df, dv_df) = (fx * n.x / f, fy * n.y / f);
+            let mut dk = (-(a0 * t.x + a2 * t.z) * tz, -(b1 * t.y + b2 * t.z) * tz);
+            if chart.focal_free {
+                dk.0 -= du_df * (f * tz);
+                dk.1 -= dv_df * (f * tz);
+            }
+            // Columns (m, S, ω, a, b, κ): ∂/∂ω = −∂pixel/∂p_c · [q]×.
+            let ju = [
+                du_df * tz,
+                f * n.x / sensor.dx,
+                a2 * q.y,
+                a0 * q.z - a2 * q.x,
+                -a0 * q.y,
+                a0 * tz,
+                0.0,
+                dk.0,
+            ];
+            let jv = [
+                dv_df * tz,
+                0.0,
+                b2 * q.y - b1 * q.z,
+                -b2 * q.x,
+                b1 * q.x,
+                0.0,
+                b1 * tz,
+                dk.1,
+            ];
+            let (mut j0, mut j1) = ([0.0; P], [0.0; P]);
+            for col in 0..P {
+                (j0[col], j1[col]) = (ju[idx[col]], jv[idx[col]]);
+            }
+            let a = a.as_mut_slice();
+            for col in 0..P {
+                let (u, v) = (j0[col], j1[col]);
+                let a_col = &mut a[col * P..col * P + col + 1];
+                for (row, a_rc) in a_col.iter_mut().enumerate() {
+                    *a_rc += j0[row] * u + j1[row] * v;
+                }
+                g[col] += u * r.x + v * r.y;
             }
         }
         for col in 0..P {
@@ -2196,6 +2294,45 @@ mod chart_tests {
                         "f free {focal_free}, coordinate {k}: numeric {numeric:?} analytic {analytic:?}"
                     );
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn plain_linearisation_matches_the_general_one() {
+        let mut rng = SceneRng::new(32);
+        for kind in [TargetKind::General, TargetKind::NearPlanar, TargetKind::Planar] {
+            for _ in 0..5 {
+                let sc = Scene::random(&mut rng, kind, 8, (8.0, 20.0), (0.95, 1.05)).unwrap();
+                let px = sc.noisy_pixels_gaussian(&mut rng, 0.5);
+                let prob = Problem {
+                    points: &sc.points,
+                    pixels: &px,
+                    sensor: sc.sensor,
+                    loss: RobustLoss::None,
+                };
+                let st = State {
+                    intr: sc.intrinsics,
+                    pose: sc.ref_from_camera,
+                };
+                let chart = |focal_free| Chart {
+                    centroid: sc.points.iter().sum::<Vector3<f64>>() / sc.points.len() as f64,
+                    focal_free,
+                    distortion_free: false,
+                };
+                let full: [usize; 8] = std::array::from_fn(|k| k);
+                let (a, g, c) = prob.linearise_plain(&st, &chart(true), &full).unwrap();
+                let (a2, g2, c2) = prob.linearise_general(&st, &chart(true), &full).unwrap();
+                approx::assert_relative_eq!(a, a2, max_relative = 1e-12, epsilon = 1e-12 * a.amax());
+                approx::assert_relative_eq!(g, g2, max_relative = 1e-12, epsilon = 1e-12 * g.amax());
+                approx::assert_relative_eq!(c, c2, max_relative = 1e-14);
+                // The trial cost is the linearisation's, to the last bit.
+                assert_eq!(prob.cost_in_chart(&st, &chart(true)), Some(c));
+                let pose: [usize; 6] = std::array::from_fn(|k| k + 2);
+                let (a, g, _) = prob.linearise_plain(&st, &chart(false), &pose).unwrap();
+                let (a2, g2, _) = prob.linearise_general(&st, &chart(false), &pose).unwrap();
+                approx::assert_relative_eq!(a, a2, max_relative = 1e-12, epsilon = 1e-12 * a.amax());
+                approx::assert_relative_eq!(g, g2, max_relative = 1e-12, epsilon = 1e-12 * g.amax());
             }
         }
     }
