@@ -754,12 +754,7 @@ impl Problem<'_> {
         st: &State,
         estimated: &[bool; FULL_PARAMETERS],
     ) -> Result<(SMatrix<f64, FULL_PARAMETERS, FULL_PARAMETERS>, f64)> {
-        let mut idx = [0usize; FULL_PARAMETERS];
-        let mut p = 0;
-        for (k, _) in estimated.iter().enumerate().filter(|(_, &e)| e) {
-            idx[p] = k;
-            p += 1;
-        }
+        let (idx, p) = estimated_indices(estimated);
         let idx = &idx[..p];
         let mut a = SMatrix::<f64, FULL_PARAMETERS, FULL_PARAMETERS>::zeros();
         let mut ss = 0.0;
@@ -1126,6 +1121,17 @@ fn run_lm_merging(
     dispatch!(6, 7, 8, 9, 10, 11, 12, 13)
 }
 
+/// The indices of the `estimated` parameters (the first of the pair's count).
+fn estimated_indices(estimated: &[bool; FULL_PARAMETERS]) -> ([usize; FULL_PARAMETERS], usize) {
+    let mut idx = [0usize; FULL_PARAMETERS];
+    let mut p = 0;
+    for k in (0..FULL_PARAMETERS).filter(|&k| estimated[k]) {
+        idx[p] = k;
+        p += 1;
+    }
+    (idx, p)
+}
+
 /// `(JᵀJ)⁻¹` restricted to the `estimated` parameters (zero rows/columns elsewhere), and
 /// whether some direction is unobservable. See the module doc for the method.
 pub(crate) fn unit_covariance(
@@ -1135,10 +1141,10 @@ pub(crate) fn unit_covariance(
     // The usual case first, on the estimated block at its fixed size: the same numbers
     // as the 13×13 embedding with an identity on the held parameters, at a fraction of
     // the cost. Dead or singular directions take the eigen-decomposition below.
-    let idx: Vec<usize> = (0..FULL_PARAMETERS).filter(|&k| estimated[k]).collect();
+    let (idx, p) = estimated_indices(estimated);
     macro_rules! dispatch {
         ($($p:literal),*) => {
-            match idx.len() {
+            match p {
                 $($p => {
                     let sub = SMatrix::<f64, $p, $p>::from_fn(|i, j| jtj[(idx[i], idx[j])]);
                     if let Some((inv, unobservable)) = scaled_inverse(&sub) {
@@ -1449,35 +1455,45 @@ const AMBIGUITY_MIN_WEIGHT: f64 = 1e-12;
 fn ambiguity_moment(
     prob: &Problem,
     best: &State,
+    best_cost: f64,
     rivals: &[State],
     jtj: &SMatrix<f64, FULL_PARAMETERS, FULL_PARAMETERS>,
-    estimated: &[bool; FULL_PARAMETERS],
+    idx: &[usize],
     sigma: f64,
 ) -> SMatrix<f64, FULL_PARAMETERS, FULL_PARAMETERS> {
     let mut moment = SMatrix::<f64, FULL_PARAMETERS, FULL_PARAMETERS>::zeros();
-    let cost = |st: &State| reprojection_cost(&prob.sensor, &st.intr, &st.pose, prob.points, prob.pixels);
-    let Some(c0) = cost(best) else {
-        return moment;
-    };
     let mut total = 1.0;
     for rival in rivals {
-        let Some(c) = cost(rival) else { continue };
-        let w = (-(c - c0) / (sigma * sigma)).exp().min(1.0);
+        let Some(c) = reprojection_cost(&prob.sensor, &rival.intr, &rival.pose, prob.points, prob.pixels) else {
+            continue;
+        };
+        let w = (-(c - best_cost) / (sigma * sigma)).exp().min(1.0);
         if !(w > AMBIGUITY_MIN_WEIGHT) {
             continue;
         }
         let dth = log_so3(&(rival.pose.rotation * best.pose.rotation.transpose()));
-        let d = SVector::<f64, FULL_PARAMETERS>::from_fn(|k, _| {
-            if !estimated[k] {
-                0.0
-            } else if (2..5).contains(&k) {
+        let mut d = [0.0; FULL_PARAMETERS];
+        for (i, &k) in idx.iter().enumerate() {
+            d[i] = if (2..5).contains(&k) {
                 dth[k - 2]
             } else {
                 rival.value(k) - best.value(k)
+            };
+        }
+        let d = &d[..idx.len()];
+        // δᵀ JᵀJ δ on the estimated block (JᵀJ is zero elsewhere).
+        let mut quad = 0.0;
+        for (i, &ki) in idx.iter().enumerate() {
+            for (j, &kj) in idx.iter().enumerate() {
+                quad += d[i] * jtj[(ki, kj)] * d[j];
             }
-        });
-        if d.iter().all(|v| v.is_finite()) && (d.transpose() * jtj * d)[0] >= sigma * sigma {
-            moment += d * d.transpose() * w;
+        }
+        if d.iter().all(|v| v.is_finite()) && quad >= sigma * sigma {
+            for (i, &ki) in idx.iter().enumerate() {
+                for (j, &kj) in idx.iter().enumerate() {
+                    moment[(ki, kj)] += d[i] * d[j] * w;
+                }
+            }
             total += w;
         }
     }
@@ -1523,7 +1539,8 @@ fn finish(
         (None, r) => r,
     };
     let (unit, unobservable) = unit_covariance(&jtj, &estimated);
-    let full = sigma.map(|s| unit * (s * s) + ambiguity_moment(prob, &st, rivals, &jtj, &estimated, s));
+    let (idx, p) = estimated_indices(&estimated);
+    let full = sigma.map(|s| unit * (s * s) + ambiguity_moment(prob, &st, 0.5 * ss, rivals, &jtj, &idx[..p], s));
     // Huge variances flag unobservable directions; a NaN (inf · 0) would be a lie.
     if full.is_some_and(|c| c.iter().any(|v| v.is_nan())) {
         return Err(Error::Degenerate {
