@@ -14,7 +14,8 @@
 //!   `det^{-1/3}` and projected onto SO(3).
 //!
 //! [`solve_pose_linear`] tries both, keeps those with every point in front, and returns the
-//! one with the lowest reprojection error; `estimate_camera` refines all of them.
+//! one with the lowest reprojection error; `estimate_camera` refines the homography pose
+//! (the DLT pose only as a fallback, see `refine`).
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
 
@@ -28,7 +29,7 @@ use crate::rotation::nearest_rotation;
 pub const MIN_POSE_POINTS: usize = 4;
 
 /// Relief (smallest / largest principal extent) above which the 3-D DLT is tried.
-const DLT_MIN_RELIEF: f64 = 1e-3;
+pub(crate) const DLT_MIN_RELIEF: f64 = 1e-3;
 
 /// Which linear pose solver produced a candidate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -79,7 +80,7 @@ pub fn pose_from_homography(points: &[Vector3<f64>], rays: &[Vector2<f64>]) -> R
 }
 
 /// [`pose_from_homography`] with the target's axes given.
-fn homography_with_axes(points: &[Vector3<f64>], axes: &Axes, rays: &[Vector2<f64>]) -> Result<Pose> {
+pub(crate) fn homography_with_axes(points: &[Vector3<f64>], axes: &Axes, rays: &[Vector2<f64>]) -> Result<Pose> {
     let (c, _, q) = *axes;
     let local: Vec<Vector2<f64>> = points
         .iter()
@@ -140,7 +141,7 @@ pub fn pose_from_dlt(points: &[Vector3<f64>], rays: &[Vector2<f64>]) -> Result<P
 }
 
 /// [`pose_from_dlt`] with the target's axes given.
-fn dlt_with_axes(points: &[Vector3<f64>], axes: &Axes, rays: &[Vector2<f64>]) -> Result<Pose> {
+pub(crate) fn dlt_with_axes(points: &[Vector3<f64>], axes: &Axes, rays: &[Vector2<f64>]) -> Result<Pose> {
     if points.len() < 6 {
         return Err(Error::TooFewPoints {
             what: "the 3-D DLT pose",

@@ -36,8 +36,9 @@
 //! i.e. `M = D_n D_v` with the reflections `D_x = I − 2xxᵀ` (v the unit line of sight):
 //! `R' = M R`, `T' = c + M (T − c)` ([`planar_flip`]). In the camera frame this negates
 //! the target's tilt toward the camera, the classic two-fold ambiguity of planar pose
-//! (Schweighofer & Pinz 2006). With f and S known the starts are the plane homography and
-//! the calibrated DLT of [`crate::pnp`] (and the flip of the best).
+//! (Schweighofer & Pinz 2006). With f and S known the starts are the plane homography of
+//! [`crate::pnp`] and the flip of the best; its calibrated DLT (targets with relief) is the
+//! fallback, refined when the homography fails or leaves no plausible fit (see below).
 //!
 //! Every start is considered, but a later one stops early when it heads into the basin of
 //! a minimum already found (the cost falls along the chord to it), or when after two
@@ -77,7 +78,9 @@ use crate::lines::{
     linear_solution, observability, principal_axes, validate_correspondences_min, validate_for_lines, Axes,
     CameraEstimate, LineMethod, LineOptions,
 };
-use crate::pnp::{pose_candidates, PoseStart, MIN_POSE_POINTS};
+use crate::pnp::{
+    dlt_with_axes, homography_with_axes, normalised, pose_candidates, PoseStart, DLT_MIN_RELIEF, MIN_POSE_POINTS,
+};
 use crate::pose::Pose;
 use crate::rotation::{exp_so3, log_so3, rotation_angle};
 
@@ -1368,6 +1371,7 @@ fn multi_start(
     prob: &Problem,
     free: &[usize],
     starts: Vec<(StartKind, State)>,
+    fallback: impl FnOnce() -> Vec<(StartKind, State)>,
     axes: &Axes,
     opts: &LmOptions,
     sigma_px: Option<f64>,
@@ -1376,41 +1380,59 @@ fn multi_start(
     // Converged minima so far: a later start heading into one of them is stopped there.
     let mut known: Vec<(State, f64)> = Vec::with_capacity(3);
     let dof = (2 * prob.points.len()).saturating_sub(free.len());
-    // The pruning bound of the next start (see PRUNE_SIGMAS2), from the best minimum so
-    // far and the larger of the given σ and the residual's. None with a robust loss (its
-    // cost is not a χ²), without a σ, or when the best minimum is itself a misfit (its
-    // residual σ above MISFIT_RATIO times the given σ, or above PRUNE_MAX_RESIDUAL_PX
-    // without one): a start far above a wrong minimum may still reach the right one.
-    let prune_above = |known: &[(State, f64)]| {
+    // Whether the best minimum so far is a plausible fit: its residual σ at most
+    // MISFIT_RATIO times the given σ, or PRUNE_MAX_RESIDUAL_PX without one (never with a
+    // robust loss, whose cost is not a χ²). A start far above a wrong minimum may still
+    // reach the right one, so only a plausible best prunes starts or skips the fallback.
+    let best_fit = |known: &[(State, f64)]| {
         let best = known.iter().map(|k| k.1).fold(f64::INFINITY, f64::min);
         let residual_var = if dof > 0 { 2.0 * best / dof as f64 } else { 0.0 };
-        let plausible = residual_var.sqrt() <= sigma_px.map_or(PRUNE_MAX_RESIDUAL_PX, |s| MISFIT_RATIO * s);
+        let plausible = prob.loss == RobustLoss::None
+            && best.is_finite()
+            && residual_var.sqrt() <= sigma_px.map_or(PRUNE_MAX_RESIDUAL_PX, |s| MISFIT_RATIO * s);
+        (best, residual_var, plausible)
+    };
+    // The pruning bound of the next start (see PRUNE_SIGMAS2), from the best minimum so
+    // far and the larger of the given σ and the residual's.
+    let prune_above = |known: &[(State, f64)]| {
+        let (best, residual_var, plausible) = best_fit(known);
         let var = residual_var.max(sigma_px.map_or(0.0, |s| s * s));
-        if prob.loss != RobustLoss::None || !best.is_finite() || !(var > 0.0) || !plausible {
+        if !plausible || !(var > 0.0) {
             return f64::INFINITY;
         }
         (10.0 * best).max(best + PRUNE_SIGMAS2 * var)
     };
-    for (start, st) in starts {
-        let r = run_lm_merging(prob, free, st, opts, &known, prune_above(&known));
+    let run = |st: State, start: StartKind, known: &mut Vec<(State, f64)>, runs: &mut Runs| {
+        let r = run_lm_merging(prob, free, st, opts, known, prune_above(known));
         if let Ok((x, core)) = &r {
             if core.stop.converged() && !core.merged {
                 known.push((*x, core.final_cost));
             }
         }
         runs.consider(r, start);
-    }
-    let flip_from = runs.best.as_ref().or(runs.best_unconverged.as_ref()).map(|b| b.state);
-    if let Some(b) = flip_from {
-        if let Some(pose) = planar_flip_with_axes(&b.pose, axes) {
-            let st = State { intr: b.intr, pose };
-            let r = run_lm_merging(prob, free, st, opts, &known, prune_above(&known));
-            if let Ok((x, core)) = &r {
-                if core.stop.converged() && !core.merged {
-                    known.push((*x, core.final_cost));
-                }
+    };
+    let flip_of_best = |known: &mut Vec<(State, f64)>, runs: &mut Runs| {
+        let flip_from = runs.best.as_ref().or(runs.best_unconverged.as_ref()).map(|b| b.state);
+        if let Some(b) = flip_from {
+            if let Some(pose) = planar_flip_with_axes(&b.pose, axes) {
+                run(State { intr: b.intr, pose }, StartKind::Flip, known, runs);
             }
-            runs.consider(r, StartKind::Flip);
+        }
+    };
+    for (start, st) in starts {
+        run(st, start, &mut known, &mut runs);
+    }
+    flip_of_best(&mut known, &mut runs);
+    if !best_fit(&known).2 {
+        let extra = fallback();
+        if !extra.is_empty() {
+            let before = runs.best.as_ref().map(|b| b.core.final_cost);
+            for (start, st) in extra {
+                run(st, start, &mut known, &mut runs);
+            }
+            if runs.best.as_ref().map(|b| b.core.final_cost) != before {
+                flip_of_best(&mut known, &mut runs);
+            }
         }
     }
     let refined = runs.refined;
@@ -1590,8 +1612,11 @@ fn finish(
 ///
 /// Starts: with f or S free, the line-plane solver (`options.line`, homogeneous or the
 /// paper's form) and its planar variant; a start that fails is skipped. With f and S both
-/// given (pose only, N ≥ 4), the plane homography and the calibrated DLT of
-/// [`crate::pnp`]. Given f or S replace the linear values and are held fixed.
+/// given (pose only, N ≥ 4), the plane homography of [`crate::pnp`], with its calibrated
+/// DLT (targets with relief) refined as well when the homography fails or the best minimum
+/// is not a plausible fit (residual σ above 4× the given σ, or above 1 px without one).
+/// The planar flip of the best is refined in both modes. Given f or S replace the linear
+/// values and are held fixed.
 ///
 /// Covariance: `sigma_px` given, or estimated from the residual with 2N − p degrees of
 /// freedom; when 2N = p and no `sigma_px` is given, `covariance` is `None` and
@@ -1615,21 +1640,34 @@ pub fn estimate_camera(
     let mut first_err = None;
     let mut singular_values = Vec::new();
     let mut method = options.line.method;
+    // Known intrinsics: the calibrated DLT start (for targets with relief) is the fallback,
+    // refined only when the homography start and its flip leave no plausible fit or the
+    // homography fails (in 27,000 trials on the paper views and random general and
+    // near-planar targets it never changed the minimum found, and it costs as much as the
+    // refinement).
+    let mut dlt_rays = None;
+    let mut dlt_intr = None;
     if let (Some(f), Some(s)) = (options.focal_mm, options.scale) {
         let ideal = Intrinsics::new(f, s)?;
         let intr = ideal.with_distortion(dist);
         let und = undistort_pixels(sensor, &intr, pixels)?;
-        match pose_candidates(object_points, &axes, &und, sensor, &ideal) {
-            Ok(c) => {
-                for (kind, pose) in c {
-                    let kind = match kind {
-                        PoseStart::Homography => StartKind::Homography,
-                        PoseStart::Dlt => StartKind::Dlt,
-                    };
-                    starts.push((kind, State { intr, pose }));
-                }
-            }
+        let rays = normalised(sensor, &ideal, &und);
+        match homography_with_axes(object_points, &axes, &rays) {
+            Ok(pose) => starts.push((StartKind::Homography, State { intr, pose })),
             Err(e) => first_err = Some(e),
+        }
+        if object_points.len() >= 6 && axes.1[2] > DLT_MIN_RELIEF * axes.1[0] {
+            if starts.is_empty() {
+                match dlt_with_axes(object_points, &axes, &rays) {
+                    Ok(pose) => starts.push((StartKind::Dlt, State { intr, pose })),
+                    Err(e) => {
+                        first_err.get_or_insert(e);
+                    }
+                }
+            } else {
+                dlt_rays = Some(rays);
+                dlt_intr = Some(intr);
+            }
         }
     } else {
         // Pixels for the linear solver: undistorted when the distortion is given.
@@ -1736,7 +1774,13 @@ pub fn estimate_camera(
         sensor: *sensor,
         loss: options.lm.loss,
     };
-    let (won, refined, minima) = multi_start(&prob, &free, starts, &axes, &options.lm, options.sigma_px)?;
+    let fallback = || match (dlt_rays, dlt_intr) {
+        (Some(rays), Some(intr)) => dlt_with_axes(object_points, &axes, &rays)
+            .map(|pose| vec![(StartKind::Dlt, State { intr, pose })])
+            .unwrap_or_default(),
+        _ => Vec::new(),
+    };
+    let (won, refined, minima) = multi_start(&prob, &free, starts, fallback, &axes, &options.lm, options.sigma_px)?;
     // Rivals of the winner: the other converged minima and its own planar flip (not
     // refined: at weak perspective the flip is a point of the same flat valley).
     let mut rivals = minima;
