@@ -1977,6 +1977,33 @@ mod tests {
     }
 
     #[test]
+    fn known_intrinsics_dlt_start_is_the_fallback_for_a_misfit() {
+        let mut rng = SceneRng::new(28);
+        let sc = Scene::random(&mut rng, TargetKind::General, 10, (10.0, 20.0), (1.0, 1.0)).unwrap();
+        let o = EstimateOptions {
+            focal_mm: Some(sc.intrinsics.focal_mm),
+            scale: Some(1.0),
+            ..Default::default()
+        };
+        let px = sc.noisy_pixels_gaussian(&mut rng, 0.25);
+        let est = estimate_camera(&sc.points, &px, &sc.sensor, &o).unwrap();
+        let rep = est.report.unwrap();
+        // A plausible fit (residual σ ≈ 0.25 px): the homography start and its flip only.
+        assert_eq!(rep.start, StartKind::Homography);
+        assert!(rep.starts_refined <= 2, "{rep:?}");
+        // The global minimum: LM from the truth ends at the same cost.
+        let truth = refine_camera(&sc.points, &px, &sc.sensor, &sc.intrinsics, &sc.ref_from_camera, &o).unwrap();
+        let best = truth.report.unwrap().final_cost;
+        assert!(rep.final_cost <= best * (1.0 + 1e-9), "{rep:?} vs {best}");
+        // A gross outlier makes every fit implausible: the DLT start is refined as well.
+        let mut bad = px.clone();
+        bad[4].x += 60.0;
+        let est = estimate_camera(&sc.points, &bad, &sc.sensor, &o).unwrap();
+        let rep = est.report.unwrap();
+        assert!(rep.starts_refined >= 3, "{rep:?}");
+    }
+
+    #[test]
     fn given_and_estimated_distortion() {
         let d = Distortion::from_opencv(&[-0.25, 0.1, 1e-3, -5e-4, 0.0]).unwrap();
         let mut rng = SceneRng::new(23);
