@@ -1539,7 +1539,7 @@ fn finish(
     let (jtj, ss) = prob.normal_full(&st, &estimated)?;
     // An overflowing model (e.g. f/dx beyond f64 for a subnormal pixel pitch) gives an
     // infinite cost and NaN normal equations: an error, never an Ok with NaN in it.
-    if !ss.is_finite() || jtj.iter().any(|v| !v.is_finite()) {
+    if !ss.is_finite() || jtj.as_slice().iter().any(|v| !v.is_finite()) {
         return Err(Error::Degenerate {
             what: "estimate_camera",
             reason: format!(
@@ -1563,8 +1563,9 @@ fn finish(
     let (unit, unobservable) = unit_covariance(&jtj, &estimated);
     let (idx, p) = estimated_indices(&estimated);
     let full = sigma.map(|s| unit * (s * s) + ambiguity_moment(prob, &st, 0.5 * ss, rivals, &jtj, &idx[..p], s));
-    // Huge variances flag unobservable directions; a NaN (inf · 0) would be a lie.
-    if full.is_some_and(|c| c.iter().any(|v| v.is_nan())) {
+    // Huge variances flag unobservable directions; a NaN (inf · 0) would be a lie. (Slice
+    // iterators: nalgebra's matrix iterator costs several times more per entry.)
+    if full.is_some_and(|c| c.as_slice().iter().any(|v| v.is_nan())) {
         return Err(Error::Degenerate {
             what: "estimate_camera",
             reason: format!(
