@@ -41,8 +41,8 @@
 //! fallback, refined when the homography fails or leaves no plausible fit (see below).
 //!
 //! Every start is considered, but a later one stops early when it heads into the basin of
-//! a minimum already found (the cost falls along the chord to it), or when after two
-//! iterations (one, if the Gauss-Newton model agrees) its cost is still above both 10× the
+//! a minimum already found (the cost falls along the chord to it), or when after one
+//! iteration its cost is still above both 10× the
 //! best minimum's `E₀` and `E₀ + 40σ²`, σ the larger of the given and the residual σ: its
 //! likelihood relative to the best is then below 4e-18, too small to win or to add to the
 //! ambiguity term below. Starts are pruned only against a plausible fit (residual σ at most
@@ -802,8 +802,9 @@ pub(crate) struct LmCore {
 /// Iterations a start runs before it may be merged into a known minimum.
 const MERGE_AFTER_ITERATIONS: usize = 2;
 /// Iterations a start runs before it is pruned when its cost is still far above the best
-/// minimum (after one, only when the Gauss-Newton model agrees).
-const PRUNE_AFTER_ITERATIONS: usize = 2;
+/// minimum. One suffices: with two, or with a Gauss-Newton bound on the reachable cost
+/// after one, the 500-trial accuracy tests and the stress tests give the same minima.
+const PRUNE_AFTER_ITERATIONS: usize = 1;
 /// A start is pruned when its reachable cost stays above the best minimum's `E₀` by
 /// more than this many σ² (and above 10 E₀): its likelihood relative to the best,
 /// `exp(−ΔE/σ²)` < 4e-18, is far below [`AMBIGUITY_MIN_WEIGHT`], so it could neither win
@@ -869,7 +870,7 @@ pub(crate) trait LeastSquares<const P: usize> {
     fn heads_to_known(&self, _x: &Self::State, _cost: f64) -> bool {
         false
     }
-    /// A cost above which a run is abandoned after a few iterations (the multi-start's
+    /// A cost above which a run is abandoned after its first iteration (the multi-start's
     /// pruning of starts far above the best minimum); never by default.
     fn prune_above(&self) -> f64 {
         f64::INFINITY
@@ -994,22 +995,6 @@ pub(crate) fn lm_minimise<const P: usize, M: LeastSquares<P>>(
             merged = true;
             stop = StopReason::CostConverged;
             break;
-        }
-        if iterations >= 1 && cost > model.prune_above() {
-            // After one step: pruned already when even twice the undamped model's decrease
-            // ½ gᵀA⁻¹g cannot bring the cost below the bound.
-            let mut m = a;
-            for k in 0..P {
-                m[(k, k)] = a[(k, k)].max(floor);
-            }
-            if let Some(ch) = Cholesky::new(m) {
-                let gn_decrease = 0.5 * g.dot(&ch.solve(&g));
-                if cost - 2.0 * gn_decrease > model.prune_above() {
-                    merged = true;
-                    stop = StopReason::CostConverged;
-                    break;
-                }
-            }
         }
         iterations += 1;
         loop {
