@@ -36,8 +36,23 @@
 //! i.e. `M = D_n D_v` with the reflections `D_x = I − 2xxᵀ` (v the unit line of sight):
 //! `R' = M R`, `T' = c + M (T − c)` ([`planar_flip`]). In the camera frame this negates
 //! the target's tilt toward the camera, the classic two-fold ambiguity of planar pose
-//! (Schweighofer & Pinz 2006). With f and S known the starts are the plane homography and
-//! the calibrated DLT of [`crate::pnp`] (and the flip of the best).
+//! (Schweighofer & Pinz 2006). With f and S known the starts are the plane homography of
+//! [`crate::pnp`] and the flip of the best; its calibrated DLT (targets with relief) is the
+//! fallback, refined when the homography fails or leaves no plausible fit (see below).
+//!
+//! Every start is considered, but a later one stops early when it heads into the basin of
+//! a minimum already found (the cost falls along the chord to it), or when after one
+//! iteration its cost is still above both 10× the
+//! best minimum's `E₀` and `E₀ + 40σ²`, σ the larger of the given and the residual σ: its
+//! likelihood relative to the best is then below 4e-18, too small to win or to add to the
+//! ambiguity term below. Starts are pruned only against a plausible fit (residual σ at most
+//! 4× the given σ, or 1 px without one), since a start far above a wrong minimum may still
+//! reach the right one.
+//!
+//! Stopping: a step is kept when the cost falls; the run stops when an accepted step lowers
+//! the cost by less than `cost_tolerance` (relative), when every step component is below
+//! `step_tolerance` (relative to the coordinate), or when the gradient cosine is below
+//! `gradient_tolerance`. The Jacobian is not rebuilt after the step that ends the run.
 //!
 //! Covariance: `σ² (JᵀJ)⁻¹` at the optimum (J unweighted), σ the caller's `sigma_px` or
 //! `√(Σ‖rᵢ‖² / (2N − p))`. The inverse is taken on the Jacobi-scaled matrix; a
@@ -63,7 +78,9 @@ use crate::lines::{
     linear_solution, observability, principal_axes, validate_correspondences_min, validate_for_lines, Axes,
     CameraEstimate, LineMethod, LineOptions,
 };
-use crate::pnp::{pose_candidates, PoseStart, MIN_POSE_POINTS};
+use crate::pnp::{
+    dlt_with_axes, homography_with_axes, normalised, pose_candidates, PoseStart, DLT_MIN_RELIEF, MIN_POSE_POINTS,
+};
 use crate::pose::Pose;
 use crate::rotation::{exp_so3, log_so3, rotation_angle};
 
@@ -542,6 +559,35 @@ impl Problem<'_> {
         Some(0.5 * c)
     }
 
+    /// The cost evaluated as [`Problem::linearise`] does (the same arithmetic, through the
+    /// chart's centroid in the camera frame), so that LM compares costs of one formula:
+    /// near the affine limit (a far camera) the plain `Rᵀ(P − T)` of [`Problem::cost`]
+    /// differs from it by far more than the cost tolerance.
+    fn cost_in_chart(&self, st: &State, chart: &Chart) -> Option<f64> {
+        let intr = &st.intr;
+        let rc = st.pose.rotation.transpose();
+        let t = chart.centroid_in_camera(st);
+        let (fx, fy) = (intr.fx(&self.sensor), intr.fy(&self.sensor));
+        let zero = intr.distortion.is_zero();
+        let mut c = 0.0;
+        for (p, m) in self.points.iter().zip(self.pixels) {
+            let pc = rc * (p - chart.centroid) + t;
+            if !(pc.z > 0.0 && pc.z.is_finite()) {
+                return None;
+            }
+            let iz = 1.0 / pc.z;
+            let n = Vector2::new(pc.x * iz, pc.y * iz);
+            let nd = if zero {
+                n
+            } else {
+                intr.distortion.distort_with_jacobian(&n).0
+            };
+            let px = Vector2::new(fx * nd.x + self.sensor.cx, fy * nd.y + self.sensor.cy);
+            c += self.loss.rho((px - m).norm_squared()).0;
+        }
+        Some(0.5 * c)
+    }
+
     /// Fails with the first point behind the camera.
     fn check_front(&self, st: &State) -> Result<()> {
         for (index, p) in self.points.iter().enumerate() {
@@ -557,6 +603,21 @@ impl Problem<'_> {
     /// (the Jacobian of each point from [`Chart::project`]).
     #[allow(clippy::type_complexity)]
     fn linearise<const P: usize>(
+        &self,
+        st: &State,
+        chart: &Chart,
+        idx: &[usize; P],
+    ) -> Option<(SMatrix<f64, P, P>, SVector<f64, P>, f64)> {
+        if self.loss == RobustLoss::None && !chart.distortion_free && st.intr.distortion.is_zero() {
+            self.linearise_plain(st, chart, idx)
+        } else {
+            self.linearise_general(st, chart, idx)
+        }
+    }
+
+    /// [`Problem::linearise`] for any model and loss.
+    #[allow(clippy::type_complexity)]
+    fn linearise_general<const P: usize>(
         &self,
         st: &State,
         chart: &Chart,
@@ -605,17 +666,118 @@ impl Problem<'_> {
         Some((a, g, 0.5 * c))
     }
 
-    /// Unweighted JᵀJ over all 13 parameters and Σ‖r‖².
-    fn normal_full(&self, st: &State) -> Result<(SMatrix<f64, FULL_PARAMETERS, FULL_PARAMETERS>, f64)> {
+    /// [`Problem::linearise`] without distortion or robust loss (the common model, and the
+    /// hot loop of the refinement): the eight chart columns of [`Chart::project`] written
+    /// out per point, with `∂pixel/∂p_c = [[fx/z, 0, −fx x/z²], [0, fy/z, −fy y/z²]]`, and
+    /// accumulated straight into the upper triangle of JᵀJ (no 2×13 intermediate).
+    #[allow(clippy::type_complexity)]
+    fn linearise_plain<const P: usize>(
+        &self,
+        st: &State,
+        chart: &Chart,
+        idx: &[usize; P],
+    ) -> Option<(SMatrix<f64, P, P>, SVector<f64, P>, f64)> {
+        let intr = &st.intr;
+        let sensor = &self.sensor;
+        let rc = st.pose.rotation.transpose();
+        let t = chart.centroid_in_camera(st);
+        let (fx, fy) = (intr.fx(sensor), intr.fy(sensor));
+        let (f, tz) = (intr.focal_mm, t.z);
+        let mut a = SMatrix::<f64, P, P>::zeros();
+        let mut g = SVector::<f64, P>::zeros();
+        let mut c = 0.0;
+        for (p, m) in self.points.iter().zip(self.pixels) {
+            let q = rc * (p - chart.centroid);
+            let pc = q + t;
+            if !(pc.z > 0.0 && pc.z.is_finite()) {
+                return None;
+            }
+            let iz = 1.0 / pc.z;
+            let n = Vector2::new(pc.x * iz, pc.y * iz);
+            let px = Vector2::new(fx * n.x + sensor.cx, fy * n.y + sensor.cy);
+            let r = px - m;
+            c += r.norm_squared();
+            // ∂pixel/∂p_c rows (a0, 0, a2) and (0, b1, b2).
+            let (a0, a2) = (fx * iz, -fx * n.x * iz);
+            let (b1, b2) = (fy * iz, -fy * n.y * iz);
+            let (du_df, dv_df) = (fx * n.x / f, fy * n.y / f);
+            let mut dk = (-(a0 * t.x + a2 * t.z) * tz, -(b1 * t.y + b2 * t.z) * tz);
+            if chart.focal_free {
+                dk.0 -= du_df * (f * tz);
+                dk.1 -= dv_df * (f * tz);
+            }
+            // Columns (m, S, ω, a, b, κ): ∂/∂ω = −∂pixel/∂p_c · [q]×.
+            let ju = [
+                du_df * tz,
+                f * n.x / sensor.dx,
+                a2 * q.y,
+                a0 * q.z - a2 * q.x,
+                -a0 * q.y,
+                a0 * tz,
+                0.0,
+                dk.0,
+            ];
+            let jv = [
+                dv_df * tz,
+                0.0,
+                b2 * q.y - b1 * q.z,
+                -b2 * q.x,
+                b1 * q.x,
+                0.0,
+                b1 * tz,
+                dk.1,
+            ];
+            let (mut j0, mut j1) = ([0.0; P], [0.0; P]);
+            for col in 0..P {
+                (j0[col], j1[col]) = (ju[idx[col]], jv[idx[col]]);
+            }
+            let a = a.as_mut_slice();
+            for col in 0..P {
+                let (u, v) = (j0[col], j1[col]);
+                let a_col = &mut a[col * P..col * P + col + 1];
+                for (row, a_rc) in a_col.iter_mut().enumerate() {
+                    *a_rc += j0[row] * u + j1[row] * v;
+                }
+                g[col] += u * r.x + v * r.y;
+            }
+        }
+        for col in 0..P {
+            for row in col + 1..P {
+                a[(row, col)] = a[(col, row)];
+            }
+        }
+        Some((a, g, 0.5 * c))
+    }
+
+    /// Unweighted JᵀJ on the `estimated` parameters (zero elsewhere: the covariance and
+    /// the ambiguity term only read that block) and Σ‖r‖². Only the upper triangle of the
+    /// block is accumulated (a 6×6 or 8×8 of the 13×13 in the usual models), then mirrored.
+    fn normal_full(
+        &self,
+        st: &State,
+        estimated: &[bool; FULL_PARAMETERS],
+    ) -> Result<(SMatrix<f64, FULL_PARAMETERS, FULL_PARAMETERS>, f64)> {
+        let (idx, p) = estimated_indices(estimated);
+        let idx = &idx[..p];
         let mut a = SMatrix::<f64, FULL_PARAMETERS, FULL_PARAMETERS>::zeros();
         let mut ss = 0.0;
-        for (index, (p, m)) in self.points.iter().zip(self.pixels).enumerate() {
-            let Some((px, j)) = project_with_full_jacobian(&self.sensor, &st.intr, &st.pose, p) else {
-                let depth = st.pose.inverse_transform_point(p).z;
+        for (index, (pt, m)) in self.points.iter().zip(self.pixels).enumerate() {
+            let Some((px, j)) = project_with_full_jacobian(&self.sensor, &st.intr, &st.pose, pt) else {
+                let depth = st.pose.inverse_transform_point(pt).z;
                 return Err(Error::BehindCamera { index, depth });
             };
             ss += (px - m).norm_squared();
-            a += j.transpose() * j;
+            for (c, &kc) in idx.iter().enumerate() {
+                let (u, v) = (j[(0, kc)], j[(1, kc)]);
+                for &kr in &idx[..=c] {
+                    a[(kr, kc)] += j[(0, kr)] * u + j[(1, kr)] * v;
+                }
+            }
+        }
+        for (c, &kc) in idx.iter().enumerate() {
+            for &kr in &idx[..c] {
+                a[(kc, kr)] = a[(kr, kc)];
+            }
         }
         Ok((a, ss))
     }
@@ -632,12 +794,25 @@ pub(crate) struct LmCore {
     pub(crate) final_cost: f64,
     /// Why it stopped.
     pub(crate) stop: StopReason,
-    /// The run was stopped on its way into the basin of an already converged minimum.
+    /// The run was stopped early, not at a minimum: on its way into the basin of an
+    /// already converged minimum, or pruned as far above the best one.
     pub(crate) merged: bool,
 }
 
 /// Iterations a start runs before it may be merged into a known minimum.
 const MERGE_AFTER_ITERATIONS: usize = 2;
+/// Iterations a start runs before it is pruned when its cost is still far above the best
+/// minimum. One suffices: with two, or with a Gauss-Newton bound on the reachable cost
+/// after one, the 500-trial accuracy tests and the stress tests give the same minima.
+const PRUNE_AFTER_ITERATIONS: usize = 1;
+/// A start is pruned when its reachable cost stays above the best minimum's `E₀` by
+/// more than this many σ² (and above 10 E₀): its likelihood relative to the best,
+/// `exp(−ΔE/σ²)` < 4e-18, is far below [`AMBIGUITY_MIN_WEIGHT`], so it could neither win
+/// nor add to the ambiguity term.
+const PRUNE_SIGMAS2: f64 = 40.0;
+/// Without a given σ, starts are pruned only against a minimum whose residual σ is at
+/// most this (px): a worse fit may be a wrong minimum.
+const PRUNE_MAX_RESIDUAL_PX: f64 = 1.0;
 /// Chord samples (fractions of the way) of the merge test.
 const MERGE_CHORD: [f64; 4] = [0.2, 0.4, 0.6, 0.8];
 
@@ -695,6 +870,11 @@ pub(crate) trait LeastSquares<const P: usize> {
     fn heads_to_known(&self, _x: &Self::State, _cost: f64) -> bool {
         false
     }
+    /// A cost above which a run is abandoned after its first iteration (the multi-start's
+    /// pruning of starts far above the best minimum); never by default.
+    fn prune_above(&self) -> f64 {
+        f64::INFINITY
+    }
 }
 
 /// The camera refinement as a [`LeastSquares`] problem in the object-centred chart.
@@ -703,12 +883,13 @@ struct CameraLsq<'a, 'p, const P: usize> {
     chart: Chart,
     idx: &'a [usize; P],
     known: &'a [(State, f64)],
+    prune_above: f64,
 }
 
 impl<const P: usize> LeastSquares<P> for CameraLsq<'_, '_, P> {
     type State = State;
     fn cost(&self, x: &State) -> Option<f64> {
-        self.prob.cost(x)
+        self.prob.cost_in_chart(x, &self.chart)
     }
     fn linearise(&self, x: &State) -> Option<(SMatrix<f64, P, P>, SVector<f64, P>, f64)> {
         self.prob.linearise(x, &self.chart, self.idx)
@@ -723,6 +904,9 @@ impl<const P: usize> LeastSquares<P> for CameraLsq<'_, '_, P> {
         // A cost of 1e-30 px² per point is exact data to double precision.
         1e-30 * self.prob.points.len() as f64
     }
+    fn prune_above(&self) -> f64 {
+        self.prune_above
+    }
     fn heads_to_known(&self, x: &State, cost: f64) -> bool {
         self.known
             .iter()
@@ -736,6 +920,7 @@ fn levenberg_marquardt<const P: usize>(
     x0: State,
     opts: &LmOptions,
     known: &[(State, f64)],
+    prune_above: f64,
 ) -> Result<(State, LmCore)> {
     prob.check_front(&x0)?;
     let n = prob.points.len().max(1) as f64;
@@ -750,6 +935,7 @@ fn levenberg_marquardt<const P: usize>(
             chart,
             idx,
             known,
+            prune_above,
         },
         x0,
         opts,
@@ -803,9 +989,14 @@ pub(crate) fn lm_minimise<const P: usize, M: LeastSquares<P>>(
             stop = StopReason::GradientConverged;
             break;
         }
-        iterations += 1;
         // Columns that do not act on the data get a small floor so the system stays SPD.
         let floor = 1e-12 * dmax.max(f64::MIN_POSITIVE);
+        if iterations >= PRUNE_AFTER_ITERATIONS && cost > model.prune_above() {
+            merged = true;
+            stop = StopReason::CostConverged;
+            break;
+        }
+        iterations += 1;
         loop {
             let mut diag = SVector::<f64, P>::zeros();
             let mut m = a;
@@ -824,45 +1015,52 @@ pub(crate) fn lm_minimise<const P: usize, M: LeastSquares<P>>(
             };
             let delta = -ch.solve(&g);
             let small = (0..P).all(|k| delta[k].abs() <= opts.step_tolerance * xv[k]);
-            // The cost alone decides; the Jacobian is only built for an accepted step.
+            // The cost alone decides; the Jacobian is only built for an accepted step that
+            // does not end the run (the last linearisation would only be thrown away).
             let cand = model
                 .apply(&x, &delta)
-                .filter(|c| model.cost(c).is_some_and(|new_cost| new_cost < cost));
-            let lin = cand.as_ref().and_then(|c| model.linearise(c));
-            match (cand, lin) {
-                (Some(c), Some((a2, g2, new_cost))) if new_cost < cost => {
+                .and_then(|c| model.cost(&c).filter(|new_cost| *new_cost < cost).map(|nc| (c, nc)));
+            if let Some((c, new_cost)) = cand {
+                let done = if small {
+                    Some(StopReason::StepConverged)
+                } else if cost - new_cost <= opts.cost_tolerance * cost {
+                    Some(StopReason::CostConverged)
+                } else {
+                    None
+                };
+                let lin = match done {
+                    Some(_) => None,
+                    None => model.linearise(&c).filter(|l| l.2 < cost),
+                };
+                if done.is_some() || lin.is_some() {
                     let predicted = 0.5 * (lambda * delta.component_mul(&diag).dot(&delta) - delta.dot(&g));
                     let rho = (cost - new_cost) / predicted.max(f64::MIN_POSITIVE);
-                    let old = cost;
                     x = c;
-                    xv = model.magnitude(&x);
-                    a = a2;
-                    g = g2;
                     cost = new_cost;
+                    if let Some(reason) = done {
+                        stop = reason;
+                        break 'outer;
+                    }
+                    if let Some((a2, g2, lin_cost)) = lin {
+                        a = a2;
+                        g = g2;
+                        cost = lin_cost;
+                    }
+                    xv = model.magnitude(&x);
                     lambda *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
                     nu = 2.0;
-                    if small {
-                        stop = StopReason::StepConverged;
-                        break 'outer;
-                    }
-                    if old - cost <= opts.cost_tolerance * old {
-                        stop = StopReason::CostConverged;
-                        break 'outer;
-                    }
                     break;
                 }
-                _ => {
-                    if small {
-                        stop = StopReason::StepConverged;
-                        break 'outer;
-                    }
-                    lambda *= nu;
-                    nu *= 2.0;
-                    if lambda > MAX_DAMPING {
-                        stop = StopReason::NoFurtherDecrease;
-                        break 'outer;
-                    }
-                }
+            }
+            if small {
+                stop = StopReason::StepConverged;
+                break 'outer;
+            }
+            lambda *= nu;
+            nu *= 2.0;
+            if lambda > MAX_DAMPING {
+                stop = StopReason::NoFurtherDecrease;
+                break 'outer;
             }
         }
     }
@@ -880,7 +1078,7 @@ pub(crate) fn lm_minimise<const P: usize, M: LeastSquares<P>>(
 
 /// LM on the free parameters `free` (indices into the 13), dispatched to a fixed size.
 fn run_lm(prob: &Problem, free: &[usize], x0: State, opts: &LmOptions) -> Result<(State, LmCore)> {
-    run_lm_merging(prob, free, x0, opts, &[])
+    run_lm_merging(prob, free, x0, opts, &[], f64::INFINITY)
 }
 
 /// [`run_lm`] that stops early (`merged`) once the run heads into the basin of one of the
@@ -891,6 +1089,7 @@ fn run_lm_merging(
     x0: State,
     opts: &LmOptions,
     known: &[(State, f64)],
+    prune_above: f64,
 ) -> Result<(State, LmCore)> {
     macro_rules! dispatch {
         ($($p:literal),*) => {
@@ -898,7 +1097,7 @@ fn run_lm_merging(
                 $($p => {
                     let mut idx = [0usize; $p];
                     idx.copy_from_slice(free);
-                    levenberg_marquardt::<$p>(prob, &idx, x0, opts, known)
+                    levenberg_marquardt::<$p>(prob, &idx, x0, opts, known, prune_above)
                 })*
                 n => Err(Error::Degenerate {
                     what: "refinement",
@@ -910,6 +1109,17 @@ fn run_lm_merging(
     dispatch!(6, 7, 8, 9, 10, 11, 12, 13)
 }
 
+/// The indices of the `estimated` parameters (the first of the pair's count).
+fn estimated_indices(estimated: &[bool; FULL_PARAMETERS]) -> ([usize; FULL_PARAMETERS], usize) {
+    let mut idx = [0usize; FULL_PARAMETERS];
+    let mut p = 0;
+    for k in (0..FULL_PARAMETERS).filter(|&k| estimated[k]) {
+        idx[p] = k;
+        p += 1;
+    }
+    (idx, p)
+}
+
 /// `(JᵀJ)⁻¹` restricted to the `estimated` parameters (zero rows/columns elsewhere), and
 /// whether some direction is unobservable. See the module doc for the method.
 pub(crate) fn unit_covariance(
@@ -919,10 +1129,10 @@ pub(crate) fn unit_covariance(
     // The usual case first, on the estimated block at its fixed size: the same numbers
     // as the 13×13 embedding with an identity on the held parameters, at a fraction of
     // the cost. Dead or singular directions take the eigen-decomposition below.
-    let idx: Vec<usize> = (0..FULL_PARAMETERS).filter(|&k| estimated[k]).collect();
+    let (idx, p) = estimated_indices(estimated);
     macro_rules! dispatch {
         ($($p:literal),*) => {
-            match idx.len() {
+            match p {
                 $($p => {
                     let sub = SMatrix::<f64, $p, $p>::from_fn(|i, j| jtj[(idx[i], idx[j])]);
                     if let Some((inv, unobservable)) = scaled_inverse(&sub) {
@@ -1146,32 +1356,68 @@ fn multi_start(
     prob: &Problem,
     free: &[usize],
     starts: Vec<(StartKind, State)>,
+    fallback: impl FnOnce() -> Vec<(StartKind, State)>,
     axes: &Axes,
     opts: &LmOptions,
+    sigma_px: Option<f64>,
 ) -> Result<(Refined, usize, Vec<State>)> {
     let mut runs = Runs::default();
     // Converged minima so far: a later start heading into one of them is stopped there.
     let mut known: Vec<(State, f64)> = Vec::with_capacity(3);
-    for (start, st) in starts {
-        let r = run_lm_merging(prob, free, st, opts, &known);
+    let dof = (2 * prob.points.len()).saturating_sub(free.len());
+    // Whether the best minimum so far is a plausible fit: its residual σ at most
+    // MISFIT_RATIO times the given σ, or PRUNE_MAX_RESIDUAL_PX without one (never with a
+    // robust loss, whose cost is not a χ²). A start far above a wrong minimum may still
+    // reach the right one, so only a plausible best prunes starts or skips the fallback.
+    let best_fit = |known: &[(State, f64)]| {
+        let best = known.iter().map(|k| k.1).fold(f64::INFINITY, f64::min);
+        let residual_var = if dof > 0 { 2.0 * best / dof as f64 } else { 0.0 };
+        let plausible = prob.loss == RobustLoss::None
+            && best.is_finite()
+            && residual_var.sqrt() <= sigma_px.map_or(PRUNE_MAX_RESIDUAL_PX, |s| MISFIT_RATIO * s);
+        (best, residual_var, plausible)
+    };
+    // The pruning bound of the next start (see PRUNE_SIGMAS2), from the best minimum so
+    // far and the larger of the given σ and the residual's.
+    let prune_above = |known: &[(State, f64)]| {
+        let (best, residual_var, plausible) = best_fit(known);
+        let var = residual_var.max(sigma_px.map_or(0.0, |s| s * s));
+        if !plausible || !(var > 0.0) {
+            return f64::INFINITY;
+        }
+        (10.0 * best).max(best + PRUNE_SIGMAS2 * var)
+    };
+    let run = |st: State, start: StartKind, known: &mut Vec<(State, f64)>, runs: &mut Runs| {
+        let r = run_lm_merging(prob, free, st, opts, known, prune_above(known));
         if let Ok((x, core)) = &r {
             if core.stop.converged() && !core.merged {
                 known.push((*x, core.final_cost));
             }
         }
         runs.consider(r, start);
-    }
-    let flip_from = runs.best.as_ref().or(runs.best_unconverged.as_ref()).map(|b| b.state);
-    if let Some(b) = flip_from {
-        if let Some(pose) = planar_flip_with_axes(&b.pose, axes) {
-            let st = State { intr: b.intr, pose };
-            let r = run_lm_merging(prob, free, st, opts, &known);
-            if let Ok((x, core)) = &r {
-                if core.stop.converged() && !core.merged {
-                    known.push((*x, core.final_cost));
-                }
+    };
+    let flip_of_best = |known: &mut Vec<(State, f64)>, runs: &mut Runs| {
+        let flip_from = runs.best.as_ref().or(runs.best_unconverged.as_ref()).map(|b| b.state);
+        if let Some(b) = flip_from {
+            if let Some(pose) = planar_flip_with_axes(&b.pose, axes) {
+                run(State { intr: b.intr, pose }, StartKind::Flip, known, runs);
             }
-            runs.consider(r, StartKind::Flip);
+        }
+    };
+    for (start, st) in starts {
+        run(st, start, &mut known, &mut runs);
+    }
+    flip_of_best(&mut known, &mut runs);
+    if !best_fit(&known).2 {
+        let extra = fallback();
+        if !extra.is_empty() {
+            let before = runs.best.as_ref().map(|b| b.core.final_cost);
+            for (start, st) in extra {
+                run(st, start, &mut known, &mut runs);
+            }
+            if runs.best.as_ref().map(|b| b.core.final_cost) != before {
+                flip_of_best(&mut known, &mut runs);
+            }
         }
     }
     let refined = runs.refined;
@@ -1216,35 +1462,45 @@ const AMBIGUITY_MIN_WEIGHT: f64 = 1e-12;
 fn ambiguity_moment(
     prob: &Problem,
     best: &State,
+    best_cost: f64,
     rivals: &[State],
     jtj: &SMatrix<f64, FULL_PARAMETERS, FULL_PARAMETERS>,
-    estimated: &[bool; FULL_PARAMETERS],
+    idx: &[usize],
     sigma: f64,
 ) -> SMatrix<f64, FULL_PARAMETERS, FULL_PARAMETERS> {
     let mut moment = SMatrix::<f64, FULL_PARAMETERS, FULL_PARAMETERS>::zeros();
-    let cost = |st: &State| reprojection_cost(&prob.sensor, &st.intr, &st.pose, prob.points, prob.pixels);
-    let Some(c0) = cost(best) else {
-        return moment;
-    };
     let mut total = 1.0;
     for rival in rivals {
-        let Some(c) = cost(rival) else { continue };
-        let w = (-(c - c0) / (sigma * sigma)).exp().min(1.0);
+        let Some(c) = reprojection_cost(&prob.sensor, &rival.intr, &rival.pose, prob.points, prob.pixels) else {
+            continue;
+        };
+        let w = (-(c - best_cost) / (sigma * sigma)).exp().min(1.0);
         if !(w > AMBIGUITY_MIN_WEIGHT) {
             continue;
         }
         let dth = log_so3(&(rival.pose.rotation * best.pose.rotation.transpose()));
-        let d = SVector::<f64, FULL_PARAMETERS>::from_fn(|k, _| {
-            if !estimated[k] {
-                0.0
-            } else if (2..5).contains(&k) {
+        let mut d = [0.0; FULL_PARAMETERS];
+        for (i, &k) in idx.iter().enumerate() {
+            d[i] = if (2..5).contains(&k) {
                 dth[k - 2]
             } else {
                 rival.value(k) - best.value(k)
+            };
+        }
+        let d = &d[..idx.len()];
+        // δᵀ JᵀJ δ on the estimated block (JᵀJ is zero elsewhere).
+        let mut quad = 0.0;
+        for (i, &ki) in idx.iter().enumerate() {
+            for (j, &kj) in idx.iter().enumerate() {
+                quad += d[i] * jtj[(ki, kj)] * d[j];
             }
-        });
-        if d.iter().all(|v| v.is_finite()) && (d.transpose() * jtj * d)[0] >= sigma * sigma {
-            moment += d * d.transpose() * w;
+        }
+        if d.iter().all(|v| v.is_finite()) && quad >= sigma * sigma {
+            for (i, &ki) in idx.iter().enumerate() {
+                for (j, &kj) in idx.iter().enumerate() {
+                    moment[(ki, kj)] += d[i] * d[j] * w;
+                }
+            }
             total += w;
         }
     }
@@ -1265,10 +1521,10 @@ fn finish(
     method: LineMethod,
 ) -> Result<CameraEstimate> {
     let st = won.state;
-    let (jtj, ss) = prob.normal_full(&st)?;
+    let (jtj, ss) = prob.normal_full(&st, &estimated)?;
     // An overflowing model (e.g. f/dx beyond f64 for a subnormal pixel pitch) gives an
     // infinite cost and NaN normal equations: an error, never an Ok with NaN in it.
-    if !ss.is_finite() || jtj.iter().any(|v| !v.is_finite()) {
+    if !ss.is_finite() || jtj.as_slice().iter().any(|v| !v.is_finite()) {
         return Err(Error::Degenerate {
             what: "estimate_camera",
             reason: format!(
@@ -1290,9 +1546,11 @@ fn finish(
         (None, r) => r,
     };
     let (unit, unobservable) = unit_covariance(&jtj, &estimated);
-    let full = sigma.map(|s| unit * (s * s) + ambiguity_moment(prob, &st, rivals, &jtj, &estimated, s));
-    // Huge variances flag unobservable directions; a NaN (inf · 0) would be a lie.
-    if full.is_some_and(|c| c.iter().any(|v| v.is_nan())) {
+    let (idx, p) = estimated_indices(&estimated);
+    let full = sigma.map(|s| unit * (s * s) + ambiguity_moment(prob, &st, 0.5 * ss, rivals, &jtj, &idx[..p], s));
+    // Huge variances flag unobservable directions; a NaN (inf · 0) would be a lie. (Slice
+    // iterators: nalgebra's matrix iterator costs several times more per entry.)
+    if full.is_some_and(|c| c.as_slice().iter().any(|v| v.is_nan())) {
         return Err(Error::Degenerate {
             what: "estimate_camera",
             reason: format!(
@@ -1340,8 +1598,11 @@ fn finish(
 ///
 /// Starts: with f or S free, the line-plane solver (`options.line`, homogeneous or the
 /// paper's form) and its planar variant; a start that fails is skipped. With f and S both
-/// given (pose only, N ≥ 4), the plane homography and the calibrated DLT of
-/// [`crate::pnp`]. Given f or S replace the linear values and are held fixed.
+/// given (pose only, N ≥ 4), the plane homography of [`crate::pnp`], with its calibrated
+/// DLT (targets with relief) refined as well when the homography fails or the best minimum
+/// is not a plausible fit (residual σ above 4× the given σ, or above 1 px without one).
+/// The planar flip of the best is refined in both modes. Given f or S replace the linear
+/// values and are held fixed.
 ///
 /// Covariance: `sigma_px` given, or estimated from the residual with 2N − p degrees of
 /// freedom; when 2N = p and no `sigma_px` is given, `covariance` is `None` and
@@ -1365,21 +1626,34 @@ pub fn estimate_camera(
     let mut first_err = None;
     let mut singular_values = Vec::new();
     let mut method = options.line.method;
+    // Known intrinsics: the calibrated DLT start (for targets with relief) is the fallback,
+    // refined only when the homography start and its flip leave no plausible fit or the
+    // homography fails (in 27,000 trials on the paper views and random general and
+    // near-planar targets it never changed the minimum found, and it costs as much as the
+    // refinement).
+    let mut dlt_rays = None;
+    let mut dlt_intr = None;
     if let (Some(f), Some(s)) = (options.focal_mm, options.scale) {
         let ideal = Intrinsics::new(f, s)?;
         let intr = ideal.with_distortion(dist);
         let und = undistort_pixels(sensor, &intr, pixels)?;
-        match pose_candidates(object_points, &axes, &und, sensor, &ideal) {
-            Ok(c) => {
-                for (kind, pose) in c {
-                    let kind = match kind {
-                        PoseStart::Homography => StartKind::Homography,
-                        PoseStart::Dlt => StartKind::Dlt,
-                    };
-                    starts.push((kind, State { intr, pose }));
-                }
-            }
+        let rays = normalised(sensor, &ideal, &und);
+        match homography_with_axes(object_points, &axes, &rays) {
+            Ok(pose) => starts.push((StartKind::Homography, State { intr, pose })),
             Err(e) => first_err = Some(e),
+        }
+        if object_points.len() >= 6 && axes.1[2] > DLT_MIN_RELIEF * axes.1[0] {
+            if starts.is_empty() {
+                match dlt_with_axes(object_points, &axes, &rays) {
+                    Ok(pose) => starts.push((StartKind::Dlt, State { intr, pose })),
+                    Err(e) => {
+                        first_err.get_or_insert(e);
+                    }
+                }
+            } else {
+                dlt_rays = Some(rays);
+                dlt_intr = Some(intr);
+            }
         }
     } else {
         // Pixels for the linear solver: undistorted when the distortion is given.
@@ -1486,7 +1760,13 @@ pub fn estimate_camera(
         sensor: *sensor,
         loss: options.lm.loss,
     };
-    let (won, refined, minima) = multi_start(&prob, &free, starts, &axes, &options.lm)?;
+    let fallback = || match (dlt_rays, dlt_intr) {
+        (Some(rays), Some(intr)) => dlt_with_axes(object_points, &axes, &rays)
+            .map(|pose| vec![(StartKind::Dlt, State { intr, pose })])
+            .unwrap_or_default(),
+        _ => Vec::new(),
+    };
+    let (won, refined, minima) = multi_start(&prob, &free, starts, fallback, &axes, &options.lm, options.sigma_px)?;
     // Rivals of the winner: the other converged minima and its own planar flip (not
     // refined: at weak perspective the flip is a point of the same flat valley).
     let mut rivals = minima;
@@ -1680,6 +1960,33 @@ mod tests {
         };
         let est = estimate_camera(&sc.points[..4], &sc.pixels[..4], &sc.sensor, &o).unwrap();
         assert_exact(&sc, &est, 1e-8, "bolt, 4 points");
+    }
+
+    #[test]
+    fn known_intrinsics_dlt_start_is_the_fallback_for_a_misfit() {
+        let mut rng = SceneRng::new(28);
+        let sc = Scene::random(&mut rng, TargetKind::General, 10, (10.0, 20.0), (1.0, 1.0)).unwrap();
+        let o = EstimateOptions {
+            focal_mm: Some(sc.intrinsics.focal_mm),
+            scale: Some(1.0),
+            ..Default::default()
+        };
+        let px = sc.noisy_pixels_gaussian(&mut rng, 0.25);
+        let est = estimate_camera(&sc.points, &px, &sc.sensor, &o).unwrap();
+        let rep = est.report.unwrap();
+        // A plausible fit (residual σ ≈ 0.25 px): the homography start and its flip only.
+        assert_eq!(rep.start, StartKind::Homography);
+        assert!(rep.starts_refined <= 2, "{rep:?}");
+        // The global minimum: LM from the truth ends at the same cost.
+        let truth = refine_camera(&sc.points, &px, &sc.sensor, &sc.intrinsics, &sc.ref_from_camera, &o).unwrap();
+        let best = truth.report.unwrap().final_cost;
+        assert!(rep.final_cost <= best * (1.0 + 1e-9), "{rep:?} vs {best}");
+        // A gross outlier makes every fit implausible: the DLT start is refined as well.
+        let mut bad = px.clone();
+        bad[4].x += 60.0;
+        let est = estimate_camera(&sc.points, &bad, &sc.sensor, &o).unwrap();
+        let rep = est.report.unwrap();
+        assert!(rep.starts_refined >= 3, "{rep:?}");
     }
 
     #[test]
@@ -2061,6 +2368,45 @@ mod chart_tests {
                         "f free {focal_free}, coordinate {k}: numeric {numeric:?} analytic {analytic:?}"
                     );
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn plain_linearisation_matches_the_general_one() {
+        let mut rng = SceneRng::new(32);
+        for kind in [TargetKind::General, TargetKind::NearPlanar, TargetKind::Planar] {
+            for _ in 0..5 {
+                let sc = Scene::random(&mut rng, kind, 8, (8.0, 20.0), (0.95, 1.05)).unwrap();
+                let px = sc.noisy_pixels_gaussian(&mut rng, 0.5);
+                let prob = Problem {
+                    points: &sc.points,
+                    pixels: &px,
+                    sensor: sc.sensor,
+                    loss: RobustLoss::None,
+                };
+                let st = State {
+                    intr: sc.intrinsics,
+                    pose: sc.ref_from_camera,
+                };
+                let chart = |focal_free| Chart {
+                    centroid: sc.points.iter().sum::<Vector3<f64>>() / sc.points.len() as f64,
+                    focal_free,
+                    distortion_free: false,
+                };
+                let full: [usize; 8] = std::array::from_fn(|k| k);
+                let (a, g, c) = prob.linearise_plain(&st, &chart(true), &full).unwrap();
+                let (a2, g2, c2) = prob.linearise_general(&st, &chart(true), &full).unwrap();
+                approx::assert_relative_eq!(a, a2, max_relative = 1e-12, epsilon = 1e-12 * a.amax());
+                approx::assert_relative_eq!(g, g2, max_relative = 1e-12, epsilon = 1e-12 * g.amax());
+                approx::assert_relative_eq!(c, c2, max_relative = 1e-14);
+                // The trial cost is the linearisation's, to the last bit.
+                assert_eq!(prob.cost_in_chart(&st, &chart(true)), Some(c));
+                let pose: [usize; 6] = std::array::from_fn(|k| k + 2);
+                let (a, g, _) = prob.linearise_plain(&st, &chart(false), &pose).unwrap();
+                let (a2, g2, _) = prob.linearise_general(&st, &chart(false), &pose).unwrap();
+                approx::assert_relative_eq!(a, a2, max_relative = 1e-12, epsilon = 1e-12 * a.amax());
+                approx::assert_relative_eq!(g, g2, max_relative = 1e-12, epsilon = 1e-12 * g.amax());
             }
         }
     }
