@@ -221,6 +221,251 @@ pub(crate) fn smallest_eigenvector<const K: usize>(
     None
 }
 
+/// Eigenvalues below this many iterations of implicit QL per eigenvalue are the rule (two
+/// or three); more means the input is not a finite symmetric matrix.
+const QL_MAX_ITERATIONS: usize = 64;
+/// Largest |entry| [`smallest_eigenpair`] accepts (squares must stay finite).
+const MAX_ENTRY: f64 = 1e150;
+
+/// All eigenvalues (ascending) and the unit eigenvector of the smallest one of a small
+/// symmetric PSD matrix, doing only the work that needs (LAPACK's `dsytrd` + `dsterf` +
+/// `dstein` + `dormtr` route, here on fixed-size arrays):
+///
+/// 1. Householder tridiagonalisation `T = Qᵀ A Q`, `Q = H₀ H₁ ⋯ H_{K−3}`, keeping the
+///    reflectors instead of assembling Q (Golub & Van Loan §8.3.1);
+/// 2. the eigenvalues of T by implicit QL with Wilkinson shifts, without eigenvectors
+///    (Numerical Recipes' `tqli`): O(K²) instead of the O(K³) rotations of Q;
+/// 3. the eigenvector of `λ₁` by inverse iteration on the tridiagonal T,
+///    `(T − μI) y_{k+1} = y_k/‖y_k‖` with `μ = λ₁ − τ`, `τ = 1e-12 λ_max`, through an LDLᵀ
+///    factor (O(K) per step). Every pivot of that factor must be positive, which by
+///    Sylvester's law of inertia certifies that no eigenvalue lies below μ; each step
+///    shrinks the other components by `τ / (λ₂ − λ₁ + τ) ≤ 1e-6` (gap ≥ [`MIN_GAP`]), so
+///    two or three steps reach working precision;
+/// 4. the back-transformation `x = Q y` with the stored reflectors (O(K²)).
+///
+/// `None` (the caller takes the full decomposition) when the QL iteration does not
+/// converge, the two smallest eigenvalues are closer than [`MIN_GAP`]` · λ_max`, the LDLᵀ
+/// has a non-positive pivot, or the iteration does not settle to a small residual.
+pub(crate) fn smallest_eigenpair<const K: usize>(a: &SMatrix<f64, K, K>) -> Option<([f64; K], SVector<f64, K>)> {
+    // The plane rotations square entries without rescaling: keep them far from overflow
+    // (the callers' normal matrices have entries of the order of their row count).
+    if K < 2 || !a.iter().all(|v| v.abs() <= MAX_ENTRY) {
+        return None;
+    }
+    // Row-major working copy; the reduction works on its lower triangle.
+    let mut m = [[0.0f64; K]; K];
+    for (i, row) in m.iter_mut().enumerate() {
+        for (j, v) in row.iter_mut().enumerate() {
+            *v = a[(i, j)];
+        }
+    }
+    let mut diag = [0.0f64; K];
+    let mut off = [0.0f64; K]; // off[k] = T[k][k+1]; off[K−1] = 0
+    let mut reflectors = [[0.0f64; K]; K]; // reflector k lives in entries k+1..K
+    let mut betas = [0.0f64; K];
+    for k in 0..K - 2 {
+        let x0 = m[k + 1][k];
+        let mut tail = 0.0;
+        for row in m.iter().skip(k + 2) {
+            tail += row[k] * row[k];
+        }
+        diag[k] = m[k][k];
+        if tail == 0.0 {
+            off[k] = x0;
+            continue;
+        }
+        // v = x − α e₁ with α = −sign(x₀)‖x‖ (no cancellation); β = 2/vᵀv = 1/(‖x‖(‖x‖ + |x₀|)).
+        let mu = (x0 * x0 + tail).sqrt();
+        let alpha = if x0 >= 0.0 { -mu } else { mu };
+        let beta = 1.0 / (mu * (mu + x0.abs()));
+        let v = &mut reflectors[k];
+        v[k + 1] = x0 - alpha;
+        for i in k + 2..K {
+            v[i] = m[i][k];
+        }
+        off[k] = alpha;
+        betas[k] = beta;
+        // A₂₂ ← H A₂₂ H = A₂₂ − v wᵀ − w vᵀ, p = β A₂₂ v, w = p − (β pᵀv / 2) v; only the
+        // lower triangle of A₂₂ is read and updated.
+        let mut p = [0.0f64; K];
+        for i in k + 1..K {
+            let mut s = m[i][i] * v[i];
+            for j in k + 1..i {
+                s += m[i][j] * v[j];
+                p[j] += m[i][j] * v[i];
+            }
+            p[i] += s;
+        }
+        let mut pv = 0.0;
+        for i in k + 1..K {
+            p[i] *= beta;
+            pv += p[i] * v[i];
+        }
+        let half = 0.5 * beta * pv;
+        for i in k + 1..K {
+            p[i] -= half * v[i];
+        }
+        for i in k + 1..K {
+            for j in k + 1..=i {
+                m[i][j] -= v[i] * p[j] + p[i] * v[j];
+            }
+        }
+    }
+    diag[K - 2] = m[K - 2][K - 2];
+    off[K - 2] = m[K - 1][K - 2];
+    diag[K - 1] = m[K - 1][K - 1];
+    let (t_diag, t_off) = (diag, off);
+
+    let mut values = ql_eigenvalues(diag, off)?;
+    values.sort_by(f64::total_cmp);
+    let top = values[K - 1];
+    // Written to reject NaN as well.
+    if !(top > 0.0 && top.is_finite() && values[1] - values[0] >= MIN_GAP * top) {
+        return None;
+    }
+
+    // LDLᵀ of T − μI: pivots d, multipliers l.
+    let mu = values[0] - SHIFT * top;
+    let mut d = [0.0f64; K];
+    let mut l = [0.0f64; K];
+    d[0] = t_diag[0] - mu;
+    for i in 0..K - 1 {
+        if !(d[i] > 0.0) {
+            return None;
+        }
+        l[i] = t_off[i] / d[i];
+        d[i + 1] = t_diag[i + 1] - mu - l[i] * t_off[i];
+    }
+    if !(d[K - 1] > 0.0) {
+        return None;
+    }
+    let mut y = [1.0 / (K as f64).sqrt(); K];
+    let mut settled = false;
+    for _ in 0..MAX_STEPS {
+        let mut z = y;
+        for i in 1..K {
+            z[i] -= l[i - 1] * z[i - 1];
+        }
+        z[K - 1] /= d[K - 1];
+        for i in (0..K - 1).rev() {
+            z[i] = z[i] / d[i] - l[i] * z[i + 1];
+        }
+        let norm = z.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if !(norm > 0.0 && norm.is_finite()) {
+            return None;
+        }
+        let mut dot = 0.0;
+        for (zi, yi) in z.iter_mut().zip(&y) {
+            *zi /= norm;
+            dot += *zi * yi;
+        }
+        let sign = if dot < 0.0 { -1.0 } else { 1.0 };
+        let mut change = 0.0f64;
+        for (zi, yi) in z.iter().zip(y.iter_mut()) {
+            change = change.max((sign * zi - *yi).abs());
+            *yi = sign * zi;
+        }
+        if change <= 4.0 * f64::EPSILON {
+            settled = true;
+            break;
+        }
+    }
+    if !settled {
+        return None;
+    }
+    // ‖T y − λ₁ y‖ at rounding level, or the iteration found something else.
+    let mut residual = 0.0;
+    for i in 0..K {
+        let mut r = (t_diag[i] - values[0]) * y[i];
+        if i > 0 {
+            r += t_off[i - 1] * y[i - 1];
+        }
+        if i + 1 < K {
+            r += t_off[i] * y[i + 1];
+        }
+        residual += r * r;
+    }
+    if !(residual.sqrt() <= 1e-12 * top) {
+        return None;
+    }
+    // x = H₀ H₁ ⋯ H_{K−3} y: the last reflector first.
+    for k in (0..K - 2).rev() {
+        let v = &reflectors[k];
+        let mut s = 0.0;
+        for i in k + 1..K {
+            s += v[i] * y[i];
+        }
+        s *= betas[k];
+        for i in k + 1..K {
+            y[i] -= s * v[i];
+        }
+    }
+    Some((values, SVector::<f64, K>::from(y)))
+}
+
+/// Eigenvalues (unsorted) of the symmetric tridiagonal matrix with diagonal `d` and
+/// off-diagonal `e` (`e[k]` couples k and k+1; the last entry is ignored) by implicit QL
+/// with Wilkinson shifts (Numerical Recipes, `tqli`, without eigenvectors). `None` when
+/// an eigenvalue takes more than [`QL_MAX_ITERATIONS`] (non-finite input).
+fn ql_eigenvalues<const K: usize>(mut d: [f64; K], mut e: [f64; K]) -> Option<[f64; K]> {
+    e[K - 1] = 0.0;
+    for l in 0..K {
+        let mut iterations = 0;
+        loop {
+            let mut m = l;
+            while m + 1 < K {
+                let dd = d[m].abs() + d[m + 1].abs();
+                if e[m].abs() <= f64::EPSILON * dd {
+                    break;
+                }
+                m += 1;
+            }
+            if m == l {
+                break;
+            }
+            iterations += 1;
+            if iterations > QL_MAX_ITERATIONS {
+                return None;
+            }
+            let mut g = (d[l + 1] - d[l]) / (2.0 * e[l]);
+            // |g| ≤ |d_l+1 − d_l| / (2ε(|d_l| + |d_l+1|)) by the test above: g² is finite.
+            let mut r = (g * g + 1.0).sqrt();
+            g = d[m] - d[l] + e[l] / (g + r.copysign(g));
+            let (mut s, mut c, mut p) = (1.0f64, 1.0f64, 0.0f64);
+            let mut deflated = false;
+            let mut i = m;
+            while i > l {
+                i -= 1;
+                let f = s * e[i];
+                let b = c * e[i];
+                r = (f * f + g * g).sqrt();
+                e[i + 1] = r;
+                if r == 0.0 {
+                    // Underflow: the matrix splits here; restart the sweep.
+                    d[i + 1] -= p;
+                    e[m] = 0.0;
+                    deflated = true;
+                    break;
+                }
+                s = f / r;
+                c = g / r;
+                g = d[i + 1] - p;
+                r = (d[i] - g) * s + 2.0 * c * b;
+                p = s * r;
+                d[i + 1] = g + p;
+                g = c * r - b;
+            }
+            if deflated {
+                continue;
+            }
+            d[l] -= p;
+            e[l] = g;
+            e[m] = 0.0;
+        }
+    }
+    Some(d)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -275,5 +520,75 @@ mod tests {
         let v = b.certified_null_vector().unwrap();
         assert!((v.z.abs() - 1.0).abs() < 1e-12, "{v}");
         assert!(smallest_eigenvector(&SMatrix::<f64, 4, 4>::zeros(), &SVector::zeros()).is_none());
+    }
+
+    /// `smallest_eigenpair` against nalgebra's full decomposition.
+    fn check_pair<const K: usize>(a: &SMatrix<f64, K, K>, what: &str)
+    where
+        SMatrix<f64, K, K>: SmallSymmetric<K>,
+    {
+        let (values, v) = smallest_eigenpair(a).unwrap_or_else(|| panic!("{what}: declined"));
+        let (full_values, full_vectors) = a.eigen_decomposition();
+        let mut sorted = full_values;
+        sorted.as_mut_slice().sort_by(f64::total_cmp);
+        let top = sorted[K - 1];
+        for k in 0..K {
+            assert!(
+                (values[k] - sorted[k]).abs() <= 1e-14 * top,
+                "{what}: λ{k} {} vs {}",
+                values[k],
+                sorted[k]
+            );
+        }
+        let w = full_vectors.column(full_values.imin()).into_owned();
+        let err = (v - w).norm().min((v + w).norm());
+        assert!(err < 1e-10, "{what}: vector {err:.2e}");
+        assert!((v.norm() - 1.0).abs() < 1e-14, "{what}: not unit");
+        assert!((a * v - v * values[0]).norm() <= 1e-13 * top, "{what}: residual");
+    }
+
+    #[test]
+    fn tridiagonal_route_matches_the_full_decomposition() {
+        for seed in 0..100 {
+            let mut l9 = [0.0; 9];
+            for (k, v) in l9.iter_mut().enumerate() {
+                *v = 10f64.powf((k as f64 - 4.0) / 2.0 + 0.1 * (seed % 7) as f64);
+            }
+            // A null vector (exact data), a tiny or a moderate smallest eigenvalue.
+            l9[0] = [0.0, 1e-9, 1e-4][seed % 3];
+            check_pair(&psd::<9>(seed as u64, l9), &format!("9x9 seed {seed}"));
+            let l6 = [
+                [0.0, 1e-10, 1e-3][seed % 3],
+                0.01,
+                0.5,
+                1.0,
+                3.0 + (seed % 5) as f64,
+                40.0,
+            ];
+            check_pair(&psd::<6>(1000 + seed as u64, l6), &format!("6x6 seed {seed}"));
+        }
+        // Already (block-)diagonal input: the reflectors are skipped (zero tails).
+        let d = SMatrix::<f64, 9, 9>::from_diagonal(&SVector::from([4.0, 2.0, 9.0, 1e-3, 5.0, 6.0, 7.0, 8.0, 3.0]));
+        check_pair(&d, "diagonal");
+        let (_, v) = smallest_eigenpair(&d).unwrap();
+        assert!((v[3].abs() - 1.0).abs() < 1e-15, "{v}");
+        // Repeated eigenvalues above the smallest.
+        check_pair(&psd::<9>(5, [1e-6, 1.0, 1.0, 1.0, 2.0, 2.0, 2.0, 3.0, 3.0]), "repeated");
+    }
+
+    #[test]
+    fn tridiagonal_route_declines_what_it_cannot_certify() {
+        // Two smallest eigenvalues closer than MIN_GAP: the eigenvector is ill-determined.
+        let a = psd::<9>(11, [1e-3, 1e-3 + 1e-12, 0.1, 0.2, 0.5, 1.0, 2.0, 3.0, 4.0]);
+        assert!(smallest_eigenpair(&a).is_none());
+        // Non-finite and out-of-range entries never enter the iterations.
+        let mut b = psd::<6>(2, [1e-3, 0.1, 0.2, 0.5, 1.0, 2.0]);
+        b[(2, 3)] = f64::NAN;
+        assert!(smallest_eigenpair(&b).is_none());
+        b[(2, 3)] = 1e200;
+        assert!(smallest_eigenpair(&b).is_none());
+        assert!(smallest_eigenpair(&SMatrix::<f64, 6, 6>::zeros()).is_none());
+        // Negative definite: no positive largest eigenvalue to scale the shift by.
+        assert!(smallest_eigenpair(&(-SMatrix::<f64, 3, 3>::identity())).is_none());
     }
 }

@@ -23,7 +23,7 @@
 //! This is a linear initialiser: with pixel noise it is far from the Cramér-Rao bound, and
 //! the refinement in `refine` takes it from here.
 
-use nalgebra::{DMatrix, Matrix3, SMatrix, SymmetricEigen, Vector2, Vector3};
+use nalgebra::{DMatrix, Matrix3, SMatrix, SVector, SymmetricEigen, Vector2, Vector3};
 
 use crate::camera::{project_in_camera, project_with_jacobian, Intrinsics, Sensor};
 use crate::eigen::SmallSymmetric;
@@ -369,20 +369,95 @@ pub(crate) fn validate_correspondences_min(
     Ok(axes)
 }
 
-/// The image lines of all pairs, in normalised sensor coordinates (mm / `norm`), and the
-/// unit 3-D directions, as `(n, L)` pairs.
-fn pair_constraints(points: &[Vector3<f64>], mm: &[Vector2<f64>]) -> Vec<(Vector3<f64>, Vector3<f64>)> {
+/// Up to this many points the per-point buffers of the solver live on the stack (the
+/// 6-point bolt and the usual targets allocate nothing but the result).
+const STACK_POINTS: usize = 16;
+
+/// A per-point buffer on the stack for up to [`STACK_POINTS`] entries, else on the heap.
+struct PointBuf<T: Copy> {
+    stack: [T; STACK_POINTS],
+    heap: Vec<T>,
+    len: usize,
+}
+
+impl<T: Copy> PointBuf<T> {
+    /// The `n` values `value(0..n)`; `fill` initialises the unused stack slots.
+    fn new(n: usize, fill: T, mut value: impl FnMut(usize) -> T) -> Self {
+        let mut stack = [fill; STACK_POINTS];
+        let heap = if n <= STACK_POINTS {
+            for (i, slot) in stack.iter_mut().take(n).enumerate() {
+                *slot = value(i);
+            }
+            Vec::new()
+        } else {
+            (0..n).map(value).collect()
+        };
+        Self { stack, heap, len: n }
+    }
+
+    fn as_slice(&self) -> &[T] {
+        if self.len <= STACK_POINTS {
+            &self.stack[..self.len]
+        } else {
+            &self.heap
+        }
+    }
+}
+
+/// Calls `sink` with the unit 3-D direction `n` and the unit image line `L` (from the
+/// normalised sensor coordinates `mm`) of every pair i < j, in pair order.
+fn for_each_pair(points: &[Vector3<f64>], mm: &[Vector2<f64>], mut sink: impl FnMut(&Vector3<f64>, &Vector3<f64>)) {
     let n = points.len();
-    let mut out = Vec::with_capacity(n * (n - 1) / 2);
     for i in 0..n {
         for j in i + 1..n {
             let dir = (points[i] - points[j]).normalize();
             let (pi, pj) = (mm[i], mm[j]);
             let l = Vector3::new(pj.y - pi.y, pi.x - pj.x, pj.x * pi.y - pi.x * pj.y);
-            out.push((dir, l.normalize()));
+            sink(&dir, &l.normalize());
         }
     }
-    out
+}
+
+/// The constraint row of a pair of the 9-unknown system: `kron(n, L)` (W row-major).
+fn row9(n: &Vector3<f64>, l: &Vector3<f64>) -> [f64; 9] {
+    std::array::from_fn(|k| n[k / 3] * l[k % 3])
+}
+
+/// The constraint row of a pair of the planar 6-unknown system (first two rows of W, in
+/// the plane's frame).
+fn row6(n: &Vector3<f64>, l: &Vector3<f64>) -> [f64; 6] {
+    std::array::from_fn(|k| if k < 3 { n.x * l[k] } else { n.y * l[k - 3] })
+}
+
+/// The normal matrix `MᵀM = Σ rᵀr` over the pairs' rows, accumulated directly (no M).
+fn normal_matrix<const K: usize>(
+    points: &[Vector3<f64>],
+    mm: &[Vector2<f64>],
+    row: impl Fn(&Vector3<f64>, &Vector3<f64>) -> [f64; K],
+) -> SMatrix<f64, K, K> {
+    let mut acc = [[0.0f64; K]; K];
+    for_each_pair(points, mm, |n, l| {
+        let r = row(n, l);
+        for a in 0..K {
+            for b in a..K {
+                acc[a][b] += r[a] * r[b];
+            }
+        }
+    });
+    SMatrix::<f64, K, K>::from_fn(|a, b| if a <= b { acc[a][b] } else { acc[b][a] })
+}
+
+/// The stacked constraint matrix M (N(N−1)/2 × K), for the SVD fallback and the paper's
+/// form.
+fn constraint_matrix<const K: usize>(
+    points: &[Vector3<f64>],
+    mm: &[Vector2<f64>],
+    row: impl Fn(&Vector3<f64>, &Vector3<f64>) -> [f64; K],
+) -> DMatrix<f64> {
+    let n = points.len();
+    let mut entries = Vec::with_capacity(n * n.saturating_sub(1) / 2 * K);
+    for_each_pair(points, mm, |n, l| entries.extend_from_slice(&row(n, l)));
+    DMatrix::from_row_slice(entries.len() / K, K, &entries)
 }
 
 /// σ_{k−1}/σ₁ above which the eigen-decomposition of MᵀM is trusted for the null vector:
@@ -391,62 +466,52 @@ fn pair_constraints(points: &[Vector3<f64>], mm: &[Vector2<f64>]) -> Vec<(Vector
 const NORMAL_EQUATIONS_GAP: f64 = 1e-3;
 
 /// Sorted (descending) singular values of M and its right singular vector of the smallest,
-/// from MᵀM (k×k, far cheaper than the SVD of the N(N−1)/2 × k matrix M) on a fixed-size
-/// matrix (no allocation inside the decomposition). `None` when MᵀM is not trusted (see
-/// [`NORMAL_EQUATIONS_GAP`]).
-fn normal_null_vector<const K: usize>(m: &DMatrix<f64>) -> Option<(Vec<f64>, Vec<f64>)>
+/// from the K×K matrix MᵀM (far cheaper than the SVD of the N(N−1)/2 × K matrix M): all
+/// eigenvalues but only the one eigenvector ([`crate::eigen::smallest_eigenpair`]), or
+/// nalgebra's full decomposition when that declines (the two smallest eigenvalues nearly
+/// equal). `None` when MᵀM is not trusted (see [`NORMAL_EQUATIONS_GAP`]).
+fn normal_null_vector<const K: usize>(mtm: &SMatrix<f64, K, K>) -> Option<([f64; K], SVector<f64, K>)>
 where
     SMatrix<f64, K, K>: SmallSymmetric<K>,
 {
-    let mut mtm = SMatrix::<f64, K, K>::zeros();
-    for row in m.row_iter() {
-        for a in 0..K {
-            for b in a..K {
-                mtm[(a, b)] += row[a] * row[b];
-            }
-        }
-    }
-    for a in 0..K {
-        for b in 0..a {
-            mtm[(a, b)] = mtm[(b, a)];
-        }
-    }
-    // The full decomposition: its eigenvector accumulation (independent Givens updates)
-    // is faster on the clock than inverse iteration's serial triangular solves here,
-    // though it executes more instructions (measured: 1.10–1.18 s vs 1.15–1.25 s user
-    // for 200,000 solve_lines).
-    let (values, vectors) = mtm.eigen_decomposition();
-    let mut idx: [usize; K] = std::array::from_fn(|i| i);
-    idx.sort_by(|&a, &b| values[b].total_cmp(&values[a]));
-    let sorted: Vec<f64> = idx.iter().map(|&i| values[i].max(0.0).sqrt()).collect();
+    let (ascending, v) = crate::eigen::smallest_eigenpair(mtm).unwrap_or_else(|| {
+        let (values, vectors) = mtm.eigen_decomposition();
+        let mut idx: [usize; K] = std::array::from_fn(|i| i);
+        idx.sort_by(|&a, &b| values[a].total_cmp(&values[b]));
+        (idx.map(|i| values[i]), vectors.column(idx[0]).into_owned())
+    });
+    let sorted: [f64; K] = std::array::from_fn(|i| ascending[K - 1 - i].max(0.0).sqrt());
     if !(sorted[K - 2] > NORMAL_EQUATIONS_GAP * sorted[0] && sorted.iter().all(|v| v.is_finite())) {
         return None;
     }
-    let v = vectors.column(idx[K - 1]);
-    Some((sorted, v.as_slice().to_vec()))
+    Some((sorted, v))
 }
 
-/// Sorted (descending) singular values and the right singular vector of the smallest:
-/// from the symmetric eigen-decomposition of MᵀM when M is well conditioned, else from
-/// the SVD of M.
-fn smallest_right_singular(m: &DMatrix<f64>) -> Result<(Vec<f64>, Vec<f64>)> {
+/// Sorted (descending) singular values and the right singular vector of the smallest of
+/// the constraint matrix M with rows `row(n, L)`: from MᵀM when M is well conditioned,
+/// else from the SVD of M.
+fn smallest_right_singular<const K: usize>(
+    points: &[Vector3<f64>],
+    mm: &[Vector2<f64>],
+    row: impl Fn(&Vector3<f64>, &Vector3<f64>) -> [f64; K] + Copy,
+) -> Result<([f64; K], SVector<f64, K>)>
+where
+    SMatrix<f64, K, K>: SmallSymmetric<K>,
+{
+    let mtm = normal_matrix(points, mm, row);
     // nalgebra's eigen/SVD iterations may not terminate on NaN/inf: never hand them one.
-    if !m.iter().all(|v| v.is_finite()) {
+    // The rows have entries in [−1, 1], so MᵀM is finite exactly when M is.
+    if !mtm.iter().all(|v| v.is_finite()) {
         return Err(Error::Degenerate {
             what: "line-plane solver",
             reason: "the constraint matrix is not finite (extreme coordinates)".into(),
         });
     }
-    let cols = m.ncols();
-    let normal = match cols {
-        9 => normal_null_vector::<9>(m),
-        6 => normal_null_vector::<6>(m),
-        _ => None,
-    };
-    if let Some(found) = normal {
+    if let Some(found) = normal_null_vector(&mtm) {
         return Ok(found);
     }
-    let svd = m.clone().svd(false, true);
+    let m = constraint_matrix(points, mm, row);
+    let svd = m.svd(false, true);
     let Some(v_t) = svd.v_t else {
         return Err(Error::Degenerate {
             what: "line-plane solver",
@@ -454,12 +519,17 @@ fn smallest_right_singular(m: &DMatrix<f64>) -> Result<(Vec<f64>, Vec<f64>)> {
         });
     };
     let sv = svd.singular_values;
-    let mut idx: Vec<usize> = (0..sv.len()).collect();
+    // M has N(N−1)/2 ≥ 15 rows for the N ≥ 6 points accepted: K values and vectors.
+    if sv.len() != K || v_t.nrows() != K {
+        return Err(Error::Degenerate {
+            what: "line-plane solver",
+            reason: "fewer constraints than unknowns".into(),
+        });
+    }
+    let mut idx: [usize; K] = std::array::from_fn(|i| i);
     idx.sort_by(|&a, &b| sv[b].total_cmp(&sv[a]));
-    let sorted: Vec<f64> = idx.iter().map(|&i| sv[i]).collect();
-    let last = idx[idx.len() - 1];
-    let v: Vec<f64> = (0..cols).map(|c| v_t[(last, c)]).collect();
-    Ok((sorted, v))
+    let last = idx[K - 1];
+    Ok((idx.map(|i| sv[i]), SVector::<f64, K>::from_fn(|c, _| v_t[(last, c)])))
 }
 
 /// Checks that the null space of M is one-dimensional: σ_{k−1}/σ₁ above the threshold.
@@ -566,12 +636,71 @@ pub fn observability(
     planar_condition: Option<f64>,
     flag_per_px: f64,
 ) -> Observability {
-    let mut jtj = SMatrix::<f64, 8, 8>::zeros();
+    let mut jtj = NormalAccumulator::default();
     for p in points {
         if let Some((_, j)) = project_with_jacobian(sensor, intr, pose, p) {
-            jtj += j.transpose() * j;
+            jtj.add(&j);
         }
     }
+    observability_from_normal(&jtj.matrix(), intr, planar_condition, flag_per_px)
+}
+
+/// [`rms_reprojection`] (bit for bit: the same projection) and [`observability`] in one
+/// pass over the points: what [`solve_lines`] reports.
+fn diagnostics(
+    sensor: &Sensor,
+    intr: &Intrinsics,
+    pose: &Pose,
+    points: &[Vector3<f64>],
+    pixels: &[Vector2<f64>],
+    planar_condition: Option<f64>,
+    flag_per_px: f64,
+) -> Result<(f64, Observability)> {
+    let mut jtj = NormalAccumulator::default();
+    let mut ss = 0.0;
+    for (index, (p, m)) in points.iter().zip(pixels).enumerate() {
+        let pc = pose.inverse_transform_point(p);
+        let px = project_in_camera(sensor, intr, &pc).ok_or(Error::BehindCamera { index, depth: pc.z })?;
+        ss += (px - m).norm_squared();
+        if let Some((_, j)) = project_with_jacobian(sensor, intr, pose, p) {
+            jtj.add(&j);
+        }
+    }
+    let rms = (ss / points.len().max(1) as f64).sqrt();
+    Ok((
+        rms,
+        observability_from_normal(&jtj.matrix(), intr, planar_condition, flag_per_px),
+    ))
+}
+
+/// `JᵀJ` of 2×8 Jacobian blocks, upper triangle only.
+#[derive(Default)]
+struct NormalAccumulator {
+    upper: [[f64; 8]; 8],
+}
+
+impl NormalAccumulator {
+    fn add(&mut self, j: &SMatrix<f64, 2, 8>) {
+        for a in 0..8 {
+            let (j0a, j1a) = (j[(0, a)], j[(1, a)]);
+            for b in a..8 {
+                self.upper[a][b] += j0a * j[(0, b)] + j1a * j[(1, b)];
+            }
+        }
+    }
+
+    fn matrix(&self) -> SMatrix<f64, 8, 8> {
+        SMatrix::<f64, 8, 8>::from_fn(|a, b| if a <= b { self.upper[a][b] } else { self.upper[b][a] })
+    }
+}
+
+/// The (f, S) part of [`observability`] from the normal matrix `JᵀJ`.
+fn observability_from_normal(
+    jtj: &SMatrix<f64, 8, 8>,
+    intr: &Intrinsics,
+    planar_condition: Option<f64>,
+    flag_per_px: f64,
+) -> Observability {
     // Scale the columns for a well-conditioned factorisation; only the (f, S) variances
     // are needed: (JᵀJ)⁻¹ₖₖ = d²ₖ ‖L⁻¹ eₖ‖² with the Cholesky factor L of the scaled matrix.
     let d = jtj.diagonal().map(|v| if v > 0.0 { 1.0 / v.sqrt() } else { 0.0 });
@@ -625,15 +754,15 @@ pub fn solve_lines(
     check_line_points(object_points.len(), options)?;
     let axes = validate_for_lines(object_points, pixels, options.collinear_threshold)?;
     let lin = linear_solution(object_points, &axes, pixels, sensor, options)?;
-    let rms_px = rms_reprojection(sensor, &lin.intrinsics, &lin.ref_from_camera, object_points, pixels)?;
-    let observability = observability(
+    let (rms_px, observability) = diagnostics(
         sensor,
         &lin.intrinsics,
         &lin.ref_from_camera,
         object_points,
+        pixels,
         lin.planar_condition,
         options.focal_flag_per_px,
-    );
+    )?;
     Ok(CameraEstimate {
         intrinsics: lin.intrinsics,
         ref_from_camera: lin.ref_from_camera,
@@ -688,12 +817,15 @@ pub(crate) fn linear_solution(
     options: &LineOptions,
 ) -> Result<LinearSolution> {
     check_line_points(object_points.len(), options)?;
-    let mm: Vec<Vector2<f64>> = pixels.iter().map(|p| sensor.pixel_to_mm(p)).collect();
+    let n_points = object_points.len();
+    let mm = PointBuf::new(n_points, Vector2::zeros(), |i| sensor.pixel_to_mm(&pixels[i]));
+    let mm = mm.as_slice();
     // Normalise the sensor coordinates so the three entries of L are of one magnitude;
     // the focal length comes out in these units and is scaled back.
     let norm = (mm.iter().map(|m| m.norm_squared()).sum::<f64>() / mm.len() as f64).sqrt();
     let norm = if norm > 0.0 && norm.is_finite() { norm } else { 1.0 };
-    let mm_n: Vec<Vector2<f64>> = mm.iter().map(|m| m / norm).collect();
+    let mm_n = PointBuf::new(n_points, Vector2::zeros(), |i| mm[i] / norm);
+    let mm_n = mm_n.as_slice();
 
     let ext = axes.1;
     let planar = ext[2] / ext[0] < options.planar_threshold;
@@ -702,23 +834,14 @@ pub(crate) fn linear_solution(
         m => m,
     };
     if method == LineMethod::Planar {
-        return solve_planar(object_points, axes, pixels, &mm, &mm_n, norm, sensor, options);
+        return solve_planar(object_points, axes, pixels, mm, mm_n, norm, sensor, options);
     }
 
-    let cons = pair_constraints(object_points, &mm_n);
-    let mut m = DMatrix::<f64>::zeros(cons.len(), 9);
-    for (row, (n, l)) in cons.iter().enumerate() {
-        for a in 0..3 {
-            for b in 0..3 {
-                m[(row, 3 * a + b)] = n[a] * l[b];
-            }
-        }
-    }
-    let (sv, mut w) = smallest_right_singular(&m)?;
+    let (sv, mut w) = smallest_right_singular(object_points, mm_n, row9)?;
     check_rank("the 9-unknown line-plane system", &sv, options.rank_threshold)?;
 
     if method == LineMethod::Paper {
-        let (_, _, r_h) = recover_from_w(&w)?;
+        let (_, _, r_h) = recover_from_w(w.as_slice())?;
         let r5 = r_h[(1, 1)];
         if r5.abs() < options.paper_r5_threshold {
             return Err(Error::PaperFormSingular {
@@ -727,9 +850,11 @@ pub(crate) fn linear_solution(
             });
         }
         // Eq. 23: fix w5 = 1 and solve the other 8 in the least-squares sense.
-        let mut a = DMatrix::<f64>::zeros(cons.len(), 8);
-        let mut b = nalgebra::DVector::<f64>::zeros(cons.len());
-        for row in 0..cons.len() {
+        let m = constraint_matrix(object_points, mm_n, row9);
+        let rows = m.nrows();
+        let mut a = DMatrix::<f64>::zeros(rows, 8);
+        let mut b = nalgebra::DVector::<f64>::zeros(rows);
+        for row in 0..rows {
             let mut c = 0;
             for k in 0..9 {
                 if k == 4 {
@@ -745,15 +870,13 @@ pub(crate) fn linear_solution(
             what: "paper r5-normalised solver",
             reason: e.to_string(),
         })?;
-        w = (0..9)
-            .map(|k| if k == 4 { 1.0 } else { x[if k < 4 { k } else { k - 1 }] })
-            .collect();
+        w = SVector::<f64, 9>::from_fn(|k, _| if k == 4 { 1.0 } else { x[if k < 4 { k } else { k - 1 }] });
     }
 
-    let (s, f_n, r) = recover_from_w(&w)?;
+    let (s, f_n, r) = recover_from_w(w.as_slice())?;
     let f = f_n * norm;
-    let t = solve_translation(object_points, &mm, &r, f, s)?;
-    finish(f, s, Pose::new(r, t), sv, method, None)
+    let t = solve_translation(object_points, mm, &r, f, s)?;
+    finish(f, s, Pose::new(r, t), sv.to_vec(), method, None)
 }
 
 fn finish(
@@ -790,16 +913,8 @@ fn solve_planar(
     options: &LineOptions,
 ) -> Result<LinearSolution> {
     let (c, _, q) = *axes;
-    let local: Vec<Vector3<f64>> = points.iter().map(|p| q.transpose() * (p - c)).collect();
-    let cons = pair_constraints(&local, mm_n);
-    let mut m = DMatrix::<f64>::zeros(cons.len(), 6);
-    for (row, (n, l)) in cons.iter().enumerate() {
-        for b in 0..3 {
-            m[(row, b)] = n.x * l[b];
-            m[(row, 3 + b)] = n.y * l[b];
-        }
-    }
-    let (sv, v) = smallest_right_singular(&m)?;
+    let local = PointBuf::new(points.len(), Vector3::zeros(), |i| q.transpose() * (points[i] - c));
+    let (sv, v) = smallest_right_singular(local.as_slice(), mm_n, row6)?;
     check_rank("the planar 6-unknown line-plane system", &sv, options.rank_threshold)?;
     let (a, b) = (Vector3::new(v[0], v[1], v[2]), Vector3::new(v[3], v[4], v[5]));
     // Row orthonormality of R: unknowns (u = 1/S², w = f², λ²).
@@ -862,7 +977,7 @@ fn solve_planar(
         }
     }
     match best {
-        Some((_, pose)) => finish(f, s, pose, sv, LineMethod::Planar, Some(condition)),
+        Some((_, pose)) => finish(f, s, pose, sv.to_vec(), LineMethod::Planar, Some(condition)),
         None => Err(last_err.unwrap_or(Error::Degenerate {
             what: "planar line-plane solver",
             reason: "no candidate".into(),
