@@ -334,10 +334,12 @@ pub(crate) fn validate_correspondences_min(
             relative: 0.0,
         });
     }
+    // Squared distances against squared limits: a square root only for the error message.
+    let (point_limit2, pixel_limit2) = ((1e-9 * size).powi(2), 1e-12);
     for i in 0..points.len() {
         for j in i + 1..points.len() {
-            let d = (points[i] - points[j]).norm();
-            if d <= 1e-9 * size {
+            if (points[i] - points[j]).norm_squared() <= point_limit2 {
+                let d = (points[i] - points[j]).norm();
                 return Err(Error::DuplicatePoints {
                     argument: "object_points",
                     i,
@@ -346,8 +348,8 @@ pub(crate) fn validate_correspondences_min(
                     relative: d / size,
                 });
             }
-            let dp = (pixels[i] - pixels[j]).norm();
-            if dp <= 1e-6 {
+            if (pixels[i] - pixels[j]).norm_squared() <= pixel_limit2 {
+                let dp = (pixels[i] - pixels[j]).norm();
                 return Err(Error::DuplicatePoints {
                     argument: "pixels",
                     i,
@@ -658,11 +660,20 @@ fn diagnostics(
 ) -> Result<(f64, Observability)> {
     let mut jtj = NormalAccumulator::default();
     let mut ss = 0.0;
+    let pinhole = intr.distortion.is_zero();
     for (index, (p, m)) in points.iter().zip(pixels).enumerate() {
         let pc = pose.inverse_transform_point(p);
         let px = project_in_camera(sensor, intr, &pc).ok_or(Error::BehindCamera { index, depth: pc.z })?;
         ss += (px - m).norm_squared();
-        if let Some((_, j)) = project_with_jacobian(sensor, intr, pose, p) {
+        if pinhole {
+            jtj.add(&pinhole_jacobian(
+                sensor,
+                intr,
+                &pose.rotation,
+                &(p - pose.translation),
+                &pc,
+            ));
+        } else if let Some((_, j)) = project_with_jacobian(sensor, intr, pose, p) {
             jtj.add(&j);
         }
     }
@@ -671,6 +682,45 @@ fn diagnostics(
         rms,
         observability_from_normal(&jtj.matrix(), intr, planar_condition, flag_per_px),
     ))
+}
+
+/// The 2×8 Jacobian of [`project_with_jacobian`] (f, S, δθ, T) for a camera without
+/// distortion (every linear solution), from `d = p − T` and the point in camera
+/// coordinates `pc = Rᵀ d` that the reprojection computed already. With `g_u`, `g_v` the
+/// rows of `∂pixel/∂p_c · Rᵀ = [[fx, 0, −fx x], [0, fy, −fy y]] Rᵀ / z_c` (x, y normalised),
+/// the δθ columns are `(g × d)ᵀ` (from `∂p_c/∂δθ = Rᵀ[d]×`) and the T columns `−gᵀ`.
+fn pinhole_jacobian(
+    sensor: &Sensor,
+    intr: &Intrinsics,
+    rotation: &Matrix3<f64>,
+    d: &Vector3<f64>,
+    pc: &Vector3<f64>,
+) -> SMatrix<f64, 2, 8> {
+    let iz = 1.0 / pc.z;
+    let (x, y) = (pc.x * iz, pc.y * iz);
+    let (fx, fy) = (intr.fx(sensor), intr.fy(sensor));
+    let c2 = rotation.column(2);
+    let gu = (rotation.column(0) - c2 * x) * (fx * iz);
+    let gv = (rotation.column(1) - c2 * y) * (fy * iz);
+    let (tu, tv) = (gu.cross(d), gv.cross(d));
+    SMatrix::<f64, 2, 8>::from_row_slice(&[
+        intr.scale * x / sensor.dx,
+        intr.focal_mm * x / sensor.dx,
+        tu.x,
+        tu.y,
+        tu.z,
+        -gu.x,
+        -gu.y,
+        -gu.z,
+        y / sensor.dy,
+        0.0,
+        tv.x,
+        tv.y,
+        tv.z,
+        -gv.x,
+        -gv.y,
+        -gv.z,
+    ])
 }
 
 /// `JᵀJ` of 2×8 Jacobian blocks, upper triangle only.
@@ -1019,6 +1069,27 @@ mod tests {
                 check_exact(&scene, &est, 1e-9).unwrap();
                 assert!(est.rms_px < 1e-8);
                 assert_eq!(est.singular_values.len(), 9);
+            }
+        }
+    }
+
+    #[test]
+    fn pinhole_jacobian_is_project_with_jacobian_without_distortion() {
+        let mut rng = SceneRng::new(21);
+        for _ in 0..20 {
+            let sc = Scene::random(&mut rng, TargetKind::General, 8, (4.0, 50.0), (0.9, 1.1)).unwrap();
+            let pose = &sc.ref_from_camera;
+            for p in &sc.points {
+                let (_, full) = project_with_jacobian(&sc.sensor, &sc.intrinsics, pose, p).unwrap();
+                let d = p - pose.translation;
+                let lean = pinhole_jacobian(
+                    &sc.sensor,
+                    &sc.intrinsics,
+                    &pose.rotation,
+                    &d,
+                    &pose.inverse_transform_point(p),
+                );
+                assert!((lean - full).norm() <= 1e-12 * full.norm(), "{lean} vs {full}");
             }
         }
     }
