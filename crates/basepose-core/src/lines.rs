@@ -502,8 +502,9 @@ where
 {
     let mtm = normal_matrix(points, mm, row);
     // nalgebra's eigen/SVD iterations may not terminate on NaN/inf: never hand them one.
-    // The rows have entries in [−1, 1], so MᵀM is finite exactly when M is.
-    if !mtm.iter().all(|v| v.is_finite()) {
+    // A non-finite entry r_a of a row makes the diagonal entry Σ r_a² non-finite, and the
+    // finite rows have entries in [−1, 1]: the trace is finite exactly when M is.
+    if !mtm.trace().is_finite() {
         return Err(Error::Degenerate {
             what: "line-plane solver",
             reason: "the constraint matrix is not finite (extreme coordinates)".into(),
@@ -751,23 +752,23 @@ fn observability_from_normal(
     planar_condition: Option<f64>,
     flag_per_px: f64,
 ) -> Observability {
-    // Scale the columns for a well-conditioned factorisation; only the (f, S) variances
-    // are needed: (JᵀJ)⁻¹ₖₖ = d²ₖ ‖L⁻¹ eₖ‖² with the Cholesky factor L of the scaled matrix.
+    // Scale the columns for a well-conditioned factorisation, and order the parameters
+    // (δθ, T, f, S): only the (f, S) variances are needed, and (JᵀJ)⁻¹ₖₖ = d²ₖ ‖x‖² with
+    // L x = eₖ for the Cholesky factor L of the scaled matrix, which for the last two
+    // indices is x = (0, …, 1/L₆₆, −L₇₆/(L₆₆ L₇₇)) (f) and (0, …, 1/L₇₇) (S): no solves.
+    const ORDER: [usize; 8] = [2, 3, 4, 5, 6, 7, 0, 1];
     let d = jtj.diagonal().map(|v| if v > 0.0 { 1.0 / v.sqrt() } else { 0.0 });
-    let scaled = SMatrix::<f64, 8, 8>::from_fn(|i, j| jtj[(i, j)] * d[i] * d[j]);
+    let scaled = SMatrix::<f64, 8, 8>::from_fn(|i, j| {
+        let (a, b) = (ORDER[i], ORDER[j]);
+        jtj[(a, b)] * d[a] * d[b]
+    });
     let (f_std, s_std) = match nalgebra::Cholesky::new(scaled) {
         Some(ch) if d[0] > 0.0 && d[1] > 0.0 => {
             let l = ch.l_dirty();
-            let variance = |k: usize| {
-                let mut e = nalgebra::SVector::<f64, 8>::zeros();
-                e[k] = 1.0;
-                if l.solve_lower_triangular_mut(&mut e) {
-                    e.norm_squared() * d[k] * d[k]
-                } else {
-                    f64::INFINITY
-                }
-            };
-            let (vf, vs) = (variance(0), variance(1));
+            let (l66, l76, l77) = (l[(6, 6)], l[(7, 6)], l[(7, 7)]);
+            let ratio = l76 / l77;
+            let vf = (1.0 + ratio * ratio) / (l66 * l66) * d[0] * d[0];
+            let vs = d[1] * d[1] / (l77 * l77);
             if vf > 0.0 && vs > 0.0 && vf.is_finite() && vs.is_finite() {
                 (vf.sqrt() / intr.focal_mm, vs.sqrt())
             } else {
@@ -1091,6 +1092,26 @@ mod tests {
                 );
                 assert!((lean - full).norm() <= 1e-12 * full.norm(), "{lean} vs {full}");
             }
+        }
+    }
+
+    #[test]
+    fn observability_is_the_inverse_normal_matrix_diagonal() {
+        let mut rng = SceneRng::new(22);
+        for _ in 0..20 {
+            let sc = Scene::random(&mut rng, TargetKind::General, 8, (4.0, 50.0), (0.9, 1.1)).unwrap();
+            let (intr, pose) = (&sc.intrinsics, &sc.ref_from_camera);
+            let o = observability(&sc.sensor, intr, pose, &sc.points, None, 0.1);
+            let mut jtj = SMatrix::<f64, 8, 8>::zeros();
+            for p in &sc.points {
+                let (_, j) = project_with_jacobian(&sc.sensor, intr, pose, p).unwrap();
+                jtj += j.transpose() * j;
+            }
+            let inv = jtj.try_inverse().unwrap();
+            let f_std = inv[(0, 0)].sqrt() / intr.focal_mm;
+            let s_std = inv[(1, 1)].sqrt();
+            assert!((o.focal_rel_std_per_px / f_std - 1.0).abs() < 1e-6, "{o:?} vs {f_std}");
+            assert!((o.scale_std_per_px / s_std - 1.0).abs() < 1e-6, "{o:?} vs {s_std}");
         }
     }
 
