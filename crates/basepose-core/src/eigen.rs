@@ -1,11 +1,16 @@
 //! The smallest eigenpair of a small symmetric positive semi-definite matrix: the normal
-//! matrices `MᵀM` of the linear pose solvers (plane homography 9×9, calibrated DLT 12×12,
-//! in `pnp`), whose null vector is the solution. The line-plane solver reports all
-//! singular values, so it keeps nalgebra's full decomposition
-//! ([`SmallSymmetric::eigen_decomposition`]): for its 9×9 that is faster on the clock than
-//! eigenvalues plus inverse iteration, whose triangular solves are serial (measured with
-//! the `estimate_profile` example: 1.06–1.15 s against 1.20–1.26 s user time for 200,000
-//! `solve_lines`, although it executes 10 % more instructions).
+//! matrices `MᵀM` of the linear solvers (line-plane 9×9 and planar 6×6 in `lines`, plane
+//! homography 9×9 and calibrated DLT 12×12 in `pnp`), whose null vector is the solution.
+//!
+//! The line-plane solver reports all singular values as well, and takes
+//! [`smallest_eigenpair`]: Householder tridiagonalisation, the eigenvalues by QL without
+//! eigenvectors, then the one eigenvector by inverse iteration on the tridiagonal matrix
+//! (O(K) per step) and the stored reflectors. That does a fraction of the work of
+//! nalgebra's full decomposition, which accumulates every eigenvector (measured with the
+//! `estimate_profile` example under callgrind: 30.5k → 13.7k instructions for the 9×9 of
+//! the bolt). An earlier inverse iteration on the dense 9×9 (a Cholesky factor and two
+//! dense triangular solves per step, after nalgebra's eigenvalues) was not faster on the
+//! clock than the full decomposition; the tridiagonal solves are 9-term recurrences.
 //!
 //! The pose solvers need no eigenvalue at all: [`certified_null_vector`] (below) is tried
 //! first. When it declines, the fallback is the following.
@@ -324,21 +329,25 @@ pub(crate) fn smallest_eigenpair<const K: usize>(a: &SMatrix<f64, K, K>) -> Opti
         return None;
     }
 
-    // LDLᵀ of T − μI: pivots d, multipliers l.
+    // LDLᵀ of T − μI: reciprocal pivots 1/d (the solves below then multiply only: their
+    // recurrences are serial, and a division is several multiplications' latency), and
+    // multipliers l.
     let mu = values[0] - SHIFT * top;
-    let mut d = [0.0f64; K];
+    let mut inv_d = [0.0f64; K];
     let mut l = [0.0f64; K];
-    d[0] = t_diag[0] - mu;
+    let mut pivot = t_diag[0] - mu;
     for i in 0..K - 1 {
-        if !(d[i] > 0.0) {
+        if !(pivot > 0.0) {
             return None;
         }
-        l[i] = t_off[i] / d[i];
-        d[i + 1] = t_diag[i + 1] - mu - l[i] * t_off[i];
+        inv_d[i] = 1.0 / pivot;
+        l[i] = t_off[i] * inv_d[i];
+        pivot = t_diag[i + 1] - mu - l[i] * t_off[i];
     }
-    if !(d[K - 1] > 0.0) {
+    if !(pivot > 0.0) {
         return None;
     }
+    inv_d[K - 1] = 1.0 / pivot;
     let mut y = [1.0 / (K as f64).sqrt(); K];
     let mut settled = false;
     for _ in 0..MAX_STEPS {
@@ -346,17 +355,18 @@ pub(crate) fn smallest_eigenpair<const K: usize>(a: &SMatrix<f64, K, K>) -> Opti
         for i in 1..K {
             z[i] -= l[i - 1] * z[i - 1];
         }
-        z[K - 1] /= d[K - 1];
+        z[K - 1] *= inv_d[K - 1];
         for i in (0..K - 1).rev() {
-            z[i] = z[i] / d[i] - l[i] * z[i + 1];
+            z[i] = z[i] * inv_d[i] - l[i] * z[i + 1];
         }
         let norm = z.iter().map(|v| v * v).sum::<f64>().sqrt();
         if !(norm > 0.0 && norm.is_finite()) {
             return None;
         }
+        let inv_norm = 1.0 / norm;
         let mut dot = 0.0;
         for (zi, yi) in z.iter_mut().zip(&y) {
-            *zi /= norm;
+            *zi *= inv_norm;
             dot += *zi * yi;
         }
         let sign = if dot < 0.0 { -1.0 } else { 1.0 };
@@ -447,8 +457,10 @@ fn ql_eigenvalues<const K: usize>(mut d: [f64; K], mut e: [f64; K]) -> Option<[f
                     deflated = true;
                     break;
                 }
-                s = f / r;
-                c = g / r;
+                // One division on the rotation's serial dependency chain, not two.
+                let inv = 1.0 / r;
+                s = f * inv;
+                c = g * inv;
                 g = d[i + 1] - p;
                 r = (d[i] - g) * s + 2.0 * c * b;
                 p = s * r;

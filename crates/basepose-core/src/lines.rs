@@ -15,6 +15,13 @@
 //! `f = ‖w2‖/‖w3‖`; the rotation is `W diag(1/S, 1, f)/‖w2‖` projected onto SO(3); the
 //! translation follows by linear least squares (eqs. 26–29).
 //!
+//! The work is kept to what that needs: `MᵀM` is accumulated from the pairs' rows (rank-1
+//! updates, M itself is never stored), its eigenvalues (the squared singular values, all
+//! reported) and its one smallest eigenvector come from [`crate::eigen::smallest_eigenpair`]
+//! (tridiagonalisation, eigenvalue-only QL, tridiagonal inverse iteration), and only an
+//! ill-conditioned M (σ_{k−1}/σ₁ ≤ 1e-3, where squaring loses the small singular values)
+//! takes the SVD of M. Up to 16 points, nothing is allocated but the result.
+//!
 //! Six points in general position are the minimum (five give a rank-7 M). Exactly planar
 //! targets leave the third row of W unobserved; they use the planar variant (SPEC §3.1),
 //! which solves the first two rows in the plane's frame and recovers `1/S²`, `f²` and the
