@@ -226,8 +226,8 @@ pub(crate) fn smallest_eigenvector<const K: usize>(
     None
 }
 
-/// Eigenvalues below this many iterations of implicit QL per eigenvalue are the rule (two
-/// or three); more means the input is not a finite symmetric matrix.
+/// QL sweeps allowed per eigenvalue (two or three are the rule); more means the input is
+/// not a finite symmetric matrix.
 const QL_MAX_ITERATIONS: usize = 64;
 /// Largest |entry| [`smallest_eigenpair`] accepts (squares must stay finite).
 const MAX_ENTRY: f64 = 1e150;
@@ -238,8 +238,8 @@ const MAX_ENTRY: f64 = 1e150;
 ///
 /// 1. Householder tridiagonalisation `T = Qᵀ A Q`, `Q = H₀ H₁ ⋯ H_{K−3}`, keeping the
 ///    reflectors instead of assembling Q (Golub & Van Loan §8.3.1);
-/// 2. the eigenvalues of T by implicit QL with Wilkinson shifts, without eigenvectors
-///    (Numerical Recipes' `tqli`): O(K²) instead of the O(K³) rotations of Q;
+/// 2. the eigenvalues of T by rational (root-free) QL without eigenvectors
+///    ([`ql_eigenvalues_rational`]): O(K²) instead of the O(K³) rotations of Q;
 /// 3. the eigenvector of `λ₁` by inverse iteration on the tridiagonal T,
 ///    `(T − μI) y_{k+1} = y_k/‖y_k‖` with `μ = λ₁ − τ`, `τ = 1e-12 λ_max`, through an LDLᵀ
 ///    factor (O(K) per step). Every pivot of that factor must be positive, which by
@@ -321,7 +321,7 @@ pub(crate) fn smallest_eigenpair<const K: usize>(a: &SMatrix<f64, K, K>) -> Opti
     diag[K - 1] = m[K - 1][K - 1];
     let (t_diag, t_off) = (diag, off);
 
-    let mut values = ql_eigenvalues(diag, off)?;
+    let mut values = ql_eigenvalues_rational(diag, off)?;
     values.sort_by(f64::total_cmp);
     let top = values[K - 1];
     // Written to reject NaN as well.
@@ -414,66 +414,80 @@ pub(crate) fn smallest_eigenpair<const K: usize>(a: &SMatrix<f64, K, K>) -> Opti
 }
 
 /// Eigenvalues (unsorted) of the symmetric tridiagonal matrix with diagonal `d` and
-/// off-diagonal `e` (`e[k]` couples k and k+1; the last entry is ignored) by implicit QL
-/// with Wilkinson shifts (Numerical Recipes, `tqli`, without eigenvectors). `None` when
-/// an eigenvalue takes more than [`QL_MAX_ITERATIONS`] (non-finite input).
-fn ql_eigenvalues<const K: usize>(mut d: [f64; K], mut e: [f64; K]) -> Option<[f64; K]> {
-    e[K - 1] = 0.0;
+/// off-diagonal `e` (`e[k]` couples k and k+1; the last entry is ignored) by the
+/// root-free rational QL of Pal, Walker and Kahan (EISPACK `tqlrat`, the variant behind
+/// LAPACK's `dsterf`): it works on the squared off-diagonal with one implicit shift per
+/// sweep and needs no square root per plane rotation. The rotations form a serial
+/// dependency chain, so its square roots and divisions are what the eigenvalues cost on
+/// the clock (measured: 0.87–0.91 s → 0.73–0.79 s user for 200,000 `solve_lines` against
+/// the square-root QL of Numerical Recipes' `tqli`). `None` when an eigenvalue takes more
+/// than [`QL_MAX_ITERATIONS`] sweeps (non-finite input).
+fn ql_eigenvalues_rational<const K: usize>(mut d: [f64; K], e: [f64; K]) -> Option<[f64; K]> {
+    let mut e2 = [0.0f64; K];
+    for i in 0..K - 1 {
+        e2[i] = e[i] * e[i];
+    }
+    let (mut f, mut b, mut c) = (0.0f64, 0.0f64, 0.0f64);
     for l in 0..K {
-        let mut iterations = 0;
-        loop {
-            let mut m = l;
-            while m + 1 < K {
-                let dd = d[m].abs() + d[m + 1].abs();
-                if e[m].abs() <= f64::EPSILON * dd {
-                    break;
-                }
-                m += 1;
-            }
-            if m == l {
-                break;
-            }
-            iterations += 1;
-            if iterations > QL_MAX_ITERATIONS {
-                return None;
-            }
-            let mut g = (d[l + 1] - d[l]) / (2.0 * e[l]);
-            // |g| ≤ |d_l+1 − d_l| / (2ε(|d_l| + |d_l+1|)) by the test above: g² is finite.
-            let mut r = (g * g + 1.0).sqrt();
-            g = d[m] - d[l] + e[l] / (g + r.copysign(g));
-            let (mut s, mut c, mut p) = (1.0f64, 1.0f64, 0.0f64);
-            let mut deflated = false;
-            let mut i = m;
-            while i > l {
-                i -= 1;
-                let f = s * e[i];
-                let b = c * e[i];
-                r = (f * f + g * g).sqrt();
-                e[i + 1] = r;
-                if r == 0.0 {
-                    // Underflow: the matrix splits here; restart the sweep.
-                    d[i + 1] -= p;
-                    e[m] = 0.0;
-                    deflated = true;
-                    break;
-                }
-                // One division on the rotation's serial dependency chain, not two.
-                let inv = 1.0 / r;
-                s = f * inv;
-                c = g * inv;
-                g = d[i + 1] - p;
-                r = (d[i] - g) * s + 2.0 * c * b;
-                p = s * r;
-                d[i + 1] = g + p;
-                g = c * r - b;
-            }
-            if deflated {
-                continue;
-            }
-            d[l] -= p;
-            e[l] = g;
-            e[m] = 0.0;
+        let h = f64::EPSILON * (d[l].abs() + e2[l].sqrt());
+        if b <= h {
+            b = h;
+            c = b * b;
         }
+        let mut m = l;
+        while m + 1 < K && e2[m] > c {
+            m += 1;
+        }
+        if m != l {
+            let mut iterations = 0;
+            loop {
+                iterations += 1;
+                if iterations > QL_MAX_ITERATIONS {
+                    return None;
+                }
+                // Shift.
+                let s = e2[l].sqrt();
+                let g = d[l];
+                let p = (d[l + 1] - g) / (2.0 * s);
+                let r = (p * p + 1.0).sqrt();
+                d[l] = s / (p + r.copysign(p));
+                let h = g - d[l];
+                for v in d.iter_mut().skip(l + 1) {
+                    *v -= h;
+                }
+                f += h;
+                // Rational QL transformation.
+                let mut g = d[m];
+                if g == 0.0 {
+                    g = b;
+                }
+                let mut h = g;
+                let mut s = 0.0;
+                for i in (l..m).rev() {
+                    let p = g * h;
+                    let r = p + e2[i];
+                    e2[i + 1] = s * r;
+                    s = e2[i] / r;
+                    d[i + 1] = h + s * (h + d[i]);
+                    g = d[i] - e2[i] / g;
+                    if g == 0.0 {
+                        g = b;
+                    }
+                    h = g * p / r;
+                }
+                e2[l] = s * g;
+                d[l] = h;
+                // Guard against underflow in the convergence test.
+                if h == 0.0 || e2[l].abs() <= (c / h).abs() {
+                    break;
+                }
+                e2[l] *= h;
+                if e2[l] == 0.0 {
+                    break;
+                }
+            }
+        }
+        d[l] += f;
     }
     Some(d)
 }
