@@ -1123,6 +1123,36 @@ mod tests {
     }
 
     #[test]
+    fn normal_matrix_route_is_the_svd_of_m() {
+        // The MᵀM eigen route gives M's singular values and null vector, as the SVD does.
+        let mut rng = SceneRng::new(23);
+        for view in 0..5 {
+            let sc = Scene::paper(view).unwrap();
+            for _ in 0..10 {
+                let px = sc.noisy_pixels_uniform(&mut rng, 0.25);
+                let mm: Vec<Vector2<f64>> = px.iter().map(|p| sc.sensor.pixel_to_mm(p) / 3.0).collect();
+                let (sv, v) = smallest_right_singular(&sc.points, &mm, row9).unwrap();
+                let svd = constraint_matrix(&sc.points, &mm, row9).svd(false, true);
+                let mut reference: Vec<f64> = svd.singular_values.iter().copied().collect();
+                reference.sort_by(|a, b| b.total_cmp(a));
+                // Squaring costs the small singular values absolute accuracy ~ε σ₁²/σ_k.
+                let s1 = reference[0];
+                for (a, b) in sv.iter().zip(&reference) {
+                    assert!(
+                        (a - b).abs() <= 1e-12 * s1 + 1e-15 * s1 * s1 / b,
+                        "{sv:?} vs {reference:?}"
+                    );
+                }
+                let v_t = svd.v_t.unwrap();
+                let last = svd.singular_values.imin();
+                let w = SVector::<f64, 9>::from_fn(|c, _| v_t[(last, c)]);
+                let err = (v - w).norm().min((v + w).norm());
+                assert!(err < 1e-9, "view {view}: null vector differs by {err:.2e}");
+            }
+        }
+    }
+
+    #[test]
     fn paper_views_are_flagged_poorly_determined() {
         // No roll: f and S are poorly determined from the near-planar bolt (SPEC §3.1).
         let scene = Scene::paper_150().unwrap();
