@@ -1175,6 +1175,17 @@ mod tests {
     }
 
     #[test]
+    fn many_points_take_the_heap_buffers() {
+        // More than STACK_POINTS points: the same results through the heap buffers.
+        let mut rng = SceneRng::new(4);
+        for kind in [TargetKind::General, TargetKind::Planar] {
+            let scene = Scene::random(&mut rng, kind, 3 * STACK_POINTS, (4.0, 50.0), (0.9, 1.1)).unwrap();
+            let est = solve_lines(&scene.points, &scene.pixels, &scene.sensor, &LineOptions::default()).unwrap();
+            check_exact(&scene, &est, 1e-8).unwrap();
+        }
+    }
+
+    #[test]
     fn planar_critical_configuration_is_refused() {
         // A planar target tilted about the image x axis only (SPEC §3.1).
         let mut rng = SceneRng::new(9);
