@@ -855,8 +855,6 @@ pub(crate) struct LinearSolution {
     pub(crate) planar_condition: Option<f64>,
 }
 
-/// [`solve_lines`] on correspondences that were already validated, without the
-/// diagnostics (so the refinement's starts do not pay for them).
 /// The pairwise solver's own point limit ([`LineOptions::max_points`]).
 pub(crate) fn check_line_points(n: usize, options: &LineOptions) -> Result<()> {
     check_limit(
@@ -867,6 +865,8 @@ pub(crate) fn check_line_points(n: usize, options: &LineOptions) -> Result<()> {
     )
 }
 
+/// [`solve_lines`] on correspondences that were already validated, without the
+/// diagnostics (so the refinement's starts do not pay for them).
 pub(crate) fn linear_solution(
     object_points: &[Vector3<f64>],
     axes: &Axes,
