@@ -1122,73 +1122,81 @@ fn gradient_line(image: &GrayImage, pixels: &[(Vector2<f64>, f64)], line: &Line,
     ))
 }
 
-/// `exp(x)` for `x ≤ 0` (clamped at −700; [`smooth_step`] needs [−24.5, 0]), inline and branch-free:
-/// `x = k ln 2 + r` with |r| ≤ ln 2 / 2 (ln 2 split in two so that r is exact), the
-/// degree-11 Taylor polynomial of `exp(r)` (truncation < 1e-14 relative), times `2^k` from
-/// the exponent bits. Relative error < 2e-14, far below the 1e-7 of Φ's approximation;
-/// the libm call it replaces was a fifth of a detection's time.
-#[inline(always)]
-fn exp_neg(x: f64) -> f64 {
-    // fdlibm's split of ln 2, digit for digit.
-    #[allow(clippy::excessive_precision)]
-    const LN2_HI: f64 = 6.931_471_803_691_238_2e-1;
-    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
-    // 1/n! for n = 10 … 0 (Horner from 1/11!).
-    const INV_FACT: [f64; 11] = [
-        1.0 / 3_628_800.0,
-        1.0 / 362_880.0,
-        1.0 / 40_320.0,
-        1.0 / 5_040.0,
-        1.0 / 720.0,
-        1.0 / 120.0,
-        1.0 / 24.0,
-        1.0 / 6.0,
-        0.5,
-        1.0,
-        1.0,
-    ];
-    let x = x.clamp(-700.0, 0.0);
-    // Nearest integer for x ≤ 0 by truncation (a cast; `round` is a libm call on SSE2).
-    let k = (x * std::f64::consts::LOG2_E - 0.5) as i64;
-    let kf = k as f64;
-    let r = (x - kf * LN2_HI) - kf * LN2_LO;
-    let mut p = 1.0 / 39_916_800.0;
-    for c in INV_FACT {
-        p = p * r + c;
-    }
-    // k ∈ [−1010, 0]: 2^k is a normal number.
-    p * f64::from_bits(((k + 1023) as u64) << 52)
+/// Nodes per unit of z in [`NormalTable`].
+const NORMAL_NODES_PER_UNIT: f64 = 32.0;
+/// Φ's tails beyond this many σ are cut (0 or 1 exactly).
+const NORMAL_CUT: f64 = 7.0;
+/// Intervals of [`NormalTable`] on [−7, 7].
+const NORMAL_INTERVALS: usize = 448;
+
+/// Φ and φ of the standard normal on z ∈ [−7, 7] every 1/32, for cubic Hermite
+/// interpolation: per node (Φ, hφ, φ, hφ') with h = 1/32 and φ' = −zφ, so that both are
+/// interpolated with their exact derivatives. The interpolation error is at most
+/// h⁴/384 · max|Φ⁗| ≈ 3.4e-9 for Φ (and 3e-9 for φ), well below the 1.5e-7 of the
+/// Abramowitz & Stegun 7.1.26 formula it replaces, at a third of its cost (no
+/// exponential, no division: those were over a third of a blurred frame's detection).
+#[derive(Debug)]
+struct NormalTable {
+    nodes: Vec<[f64; 4]>,
 }
 
-/// (Φ(z), φ(z)) of the standard normal for z = y/σ, from one exponential: Abramowitz &
-/// Stegun 7.1.26 (|error of Φ| < 1e-7) writes erfc(x) = poly(t)·exp(−x²), and
-/// exp(−x²) with x = |z|/√2 is √(2π)·φ(z). Tails beyond 7σ are cut.
-#[inline]
-fn smooth_step(y: f64, inv_sigma: f64) -> (f64, f64) {
-    let z = y * inv_sigma;
-    if z < -7.0 {
-        return (0.0, 0.0);
+/// Built on first use from libm's `erfc` and `exp` (correctly rounded to ~1 ulp).
+static NORMAL: std::sync::LazyLock<NormalTable> = std::sync::LazyLock::new(|| {
+    let h = 1.0 / NORMAL_NODES_PER_UNIT;
+    let nodes = (0..=NORMAL_INTERVALS)
+        .map(|i| {
+            let z = -NORMAL_CUT + i as f64 * h;
+            let cdf = 0.5 * libm::erfc(-z * std::f64::consts::FRAC_1_SQRT_2);
+            let pdf = libm::exp(-0.5 * z * z) * 0.398_942_280_401_432_7;
+            [cdf, h * pdf, pdf, -h * z * pdf]
+        })
+        .collect();
+    NormalTable { nodes }
+});
+
+impl NormalTable {
+    /// (Φ(z), φ(z)) of the standard normal for z = y/σ; tails beyond 7σ are cut.
+    #[inline(always)]
+    fn smooth_step(&self, y: f64, inv_sigma: f64) -> (f64, f64) {
+        let z = y * inv_sigma;
+        if z < -NORMAL_CUT {
+            return (0.0, 0.0);
+        }
+        if z > NORMAL_CUT {
+            return (1.0, 0.0);
+        }
+        let u = (z + NORMAL_CUT) * NORMAL_NODES_PER_UNIT;
+        // u ∈ [0, 448]: the cast is the floor; z = 7 exactly uses the last interval.
+        let i = (u as usize).min(NORMAL_INTERVALS - 1);
+        let f = u - i as f64;
+        let (Some(n0), Some(n1)) = (self.nodes.get(i), self.nodes.get(i + 1)) else {
+            return (if z > 0.0 { 1.0 } else { 0.0 }, 0.0);
+        };
+        // Cubic Hermite basis on [0, 1].
+        let f2 = f * f;
+        let f3 = f2 * f;
+        let h01 = 3.0 * f2 - 2.0 * f3;
+        let h00 = 1.0 - h01;
+        let h10 = f3 - 2.0 * f2 + f;
+        let h11 = f3 - f2;
+        (
+            h00 * n0[0] + h10 * n0[1] + h01 * n1[0] + h11 * n1[1],
+            h00 * n0[2] + h10 * n0[3] + h01 * n1[2] + h11 * n1[3],
+        )
     }
-    if z > 7.0 {
-        return (1.0, 0.0);
-    }
-    let e = exp_neg(-0.5 * z * z);
-    let t = 1.0 / (1.0 + 0.327_591_1 * std::f64::consts::FRAC_1_SQRT_2 * z.abs());
-    let poly =
-        t * (0.254_829_592 + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
-    let tail = 0.5 * poly * e; // Φ(−|z|)
-    let phi = e * 0.398_942_280_401_432_7;
-    if z >= 0.0 {
-        (1.0 - tail, phi)
-    } else {
-        (tail, phi)
-    }
+}
+
+/// [`edge_profile_in`] with the shared table.
+#[cfg(test)]
+fn edge_profile(x: f64, a: f64, w: f64, sigma: f64) -> (f64, f64, f64) {
+    edge_profile_in(&NORMAL, x, a, w, sigma)
 }
 
 /// The edge profile F(x) = P(U_a + U_w + σZ ≤ x) and its derivatives dF/dx and dF/d(σ²)
-/// (see the module documentation), for box widths `a ≥ w ≥ 0`.
-#[inline]
-fn edge_profile(x: f64, a: f64, w: f64, sigma: f64) -> (f64, f64, f64) {
+/// (see the module documentation), for box widths `a ≥ w ≥ 0`; `table` is [`NORMAL`],
+/// fetched once per pass over the pixels.
+#[inline(always)]
+fn edge_profile_in(table: &NormalTable, x: f64, a: f64, w: f64, sigma: f64) -> (f64, f64, f64) {
     let h1 = 0.5 * (a + w);
     let h2 = 0.5 * (a - w);
     if sigma < 1e-6 {
@@ -1217,7 +1225,7 @@ fn edge_profile(x: f64, a: f64, w: f64, sigma: f64) -> (f64, f64, f64) {
     let inv = 1.0 / sigma;
     // For each offset: (S, P, Q) of y = x + offset.
     let spq = |y: f64| {
-        let (s, phi) = smooth_step(y, inv);
+        let (s, phi) = table.smooth_step(y, inv);
         let p = y * s + sigma * phi;
         let q = 0.5 * ((y * y + sigma * sigma) * s + y * sigma * phi);
         (s, p, q, phi * inv)
@@ -1247,6 +1255,9 @@ struct EdgeFit {
     outside: f64,
     rms: f64,
 }
+
+/// A Gauss-Newton step that moves the line by less than this (px) is the last one.
+const ACCEPT_STEP_PX: f64 = 0.05;
 
 /// Gauss-Newton on (rotation α about the band's centre, offset δ, σ², inside level,
 /// outside level) of the blurred-edge model. Each iteration is one pass over the pixels
@@ -1323,8 +1334,18 @@ fn fit_edge_model(
             a[(k, k)] = a[(k, k)] * (1.0 + 1e-9) + 1e-12;
         }
         let step = a.cholesky()?.solve(&jtr);
-        // Converged: the line moves by less than 2e-4 px along a 100 px side.
-        if step[1].abs() < 2e-4 && (step[0] * 50.0).abs() < 2e-4 {
+        // How far the step moves the line (offset, or the end of a 100 px side).
+        let line_step = step[1].abs().max((step[0] * 50.0).abs());
+        // Converged: the line moves by less than 2e-4 px.
+        if line_step < 2e-4 {
+            break;
+        }
+        // Near the optimum the Gauss-Newton model is accurate: after a step of a few
+        // hundredths of a pixel the next one is below 2e-4 px (quadratic convergence), so a
+        // step that small is taken without the pass over the pixels that would only
+        // confirm it; its cost is the model's prediction |r − Jδ|² = cost − δᵀJᵀr.
+        if line_step < ACCEPT_STEP_PX {
+            best = (cur.apply(&step), (cost - step.dot(&jtr)).max(0.0));
             break;
         }
         base = Some((cur, cost, step));
@@ -1379,10 +1400,31 @@ fn normal_equations(pixels: &[(Vector2<f64>, f64)], p: &EdgeParams) -> (f64, SMa
     let mut upper = [0.0f64; 15];
     let mut jtr = [0.0f64; 5];
     let mut cost = 0.0;
+    // Beyond h₁ + 7σ from the line a pixel is wholly inside or outside (Φ's tails are cut
+    // at 7σ, so the profile is exactly 0 or 1 there): its residual depends only on one level
+    // (J = e₃ or e₄), and the profile need not be evaluated.
+    let flat = 0.5 * (a + w) + NORMAL_CUT * s;
+    let table: &NormalTable = &NORMAL;
+    // (Row-major index of the level entries (3, 3) and (4, 4) in `upper`.)
+    const IN_IN: usize = 12;
+    const OUT_OUT: usize = 14;
+    let (mut n_in, mut n_out) = (0.0, 0.0);
     for (q, g) in pixels {
         let d = q - p.m;
         let t = p.n.dot(&d);
-        let (cov, dens, dv) = edge_profile(-t, a, w, s);
+        if t.abs() > flat {
+            let r = if t < 0.0 { g - p.fin } else { g - p.fout };
+            cost += r * r;
+            if t < 0.0 {
+                jtr[3] += r;
+                n_in += 1.0;
+            } else {
+                jtr[4] += r;
+                n_out += 1.0;
+            }
+            continue;
+        }
+        let (cov, dens, dv) = edge_profile_in(table, -t, a, w, s);
         let r = g - (p.fout + e * cov);
         cost += r * r;
         // ∂I/∂t = −e·F'(−t); ∂t/∂α = along-side coordinate, ∂t/∂δ = −1.
@@ -1396,6 +1438,8 @@ fn normal_equations(pixels: &[(Vector2<f64>, f64)], p: &EdgeParams) -> (f64, SMa
             }
         }
     }
+    upper[IN_IN] += n_in;
+    upper[OUT_OUT] += n_out;
     let mut jtj = SMatrix::<f64, 5, 5>::zeros();
     let mut k = 0;
     for a in 0..5 {
@@ -1770,15 +1814,31 @@ mod tests {
     }
 
     #[test]
-    fn exp_neg_matches_std_exp() {
-        let mut worst = 0.0f64;
-        for i in 0..=30_000 {
-            let x = -30.0 * f64::from(i) / 30_000.0;
-            worst = worst.max((exp_neg(x) / x.exp() - 1.0).abs());
+    fn normal_table_matches_erfc_and_exp() {
+        let (mut worst_cdf, mut worst_pdf) = (0.0f64, 0.0f64);
+        for i in 0..=100_000 {
+            let z = -7.5 + 15.0 * f64::from(i) / 100_000.0;
+            let (cdf, pdf) = NORMAL.smooth_step(z, 1.0);
+            let (cut_cdf, cut_pdf) = if z < -7.0 {
+                (0.0, 0.0)
+            } else if z > 7.0 {
+                (1.0, 0.0)
+            } else {
+                (
+                    0.5 * libm::erfc(-z / std::f64::consts::SQRT_2),
+                    (-0.5 * z * z).exp() / (2.0 * std::f64::consts::PI).sqrt(),
+                )
+            };
+            worst_cdf = worst_cdf.max((cdf - cut_cdf).abs());
+            worst_pdf = worst_pdf.max((pdf - cut_pdf).abs());
         }
-        assert!(worst < 2e-14, "worst relative error {worst:e}");
-        assert_eq!(exp_neg(0.0), 1.0);
-        assert!(exp_neg(-1e6) >= 0.0 && exp_neg(-1e6) < 1e-300);
+        // The Hermite bound h⁴/384 · max|Φ⁗| with h = 1/32 is 3.4e-9.
+        assert!(worst_cdf < 4e-9 && worst_pdf < 4e-9, "Φ {worst_cdf:e} φ {worst_pdf:e}");
+        // Exact at the nodes, and 1/σ scales y (y = 0.5, σ = 0.5: z = 1).
+        let (c, p) = NORMAL.smooth_step(0.0, 1.0);
+        assert!((c - 0.5).abs() < 1e-16 && (p - 0.398_942_280_401_432_7).abs() < 1e-16);
+        let (c, _) = NORMAL.smooth_step(0.5, 2.0);
+        assert!((c - 0.5 * libm::erfc(-1.0 / std::f64::consts::SQRT_2)).abs() < 1e-15);
     }
 
     #[test]
