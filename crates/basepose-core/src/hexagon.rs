@@ -473,16 +473,19 @@ fn label_blobs(image: &GrayImage, roi: &Rect, threshold: u8, classes: &[bool], m
             let s = c;
             // Skip whole 32-byte chunks of one class, then bytes: a chunk is all bright when
             // its minimum is, all dark when its maximum is (u8 min/max vectorise).
-            while let Some(chunk) = row.get(c..c + 32) {
-                let whole = if bright {
+            let whole = |chunk: &[u8]| {
+                if bright {
                     chunk.iter().fold(u8::MAX, |m, &v| m.min(v)) > threshold
                 } else {
                     chunk.iter().fold(0, |m, &v| m.max(v)) <= threshold
-                };
-                if !whole {
-                    break;
                 }
+            };
+            while row.get(c..c + 32).is_some_and(whole) {
                 c += 32;
+            }
+            // The chunk with the run's end: 8 bytes at a time up to it, then bytes.
+            while row.get(c..c + 8).is_some_and(whole) {
+                c += 8;
             }
             while c < row.len() && (row[c] > threshold) == bright {
                 c += 1;
@@ -818,10 +821,54 @@ struct Band {
     max_lines: usize,
 }
 
+/// One sampled pixel: its centre, grey level and index in the image buffer.
+#[derive(Debug, Clone, Copy)]
+struct Sample {
+    p: Vector2<f64>,
+    g: f64,
+    index: usize,
+}
+
+/// `x.floor() as i64` without the libm call (no SSE4.1 `roundsd` on baseline x86-64).
+#[inline(always)]
+fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if t as f64 > x {
+        t.saturating_sub(1)
+    } else {
+        t
+    }
+}
+
+/// `x.ceil() as i64` without the libm call.
+#[inline(always)]
+fn ceil_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) < x {
+        t.saturating_add(1)
+    } else {
+        t
+    }
+}
+
+/// Narrows the steps `j ∈ [lo, hi]` to those with `v0 + j·dv ≤ bound` (a linear condition
+/// holds on an interval of steps; `inv_dv` = 1/dv).
+#[inline(always)]
+fn steps_within(v0: f64, dv: f64, inv_dv: f64, bound: f64, lo: &mut i64, hi: &mut i64) {
+    let room = bound - v0;
+    if dv > 0.0 {
+        *hi = (*hi).min(floor_i64(room * inv_dv));
+    } else if dv < 0.0 {
+        *lo = (*lo).max(ceil_i64(room * inv_dv));
+    } else if !(room >= 0.0) {
+        *hi = -1;
+    }
+}
+
 impl Sampler<'_> {
     /// The pixels (centre, grey level) of side `i` (from corner i to corner i + 1) within
     /// the ROI, one pixel in from its edge so that gradients exist.
-    fn side(&self, lines: &[Line; 6], corners: &[Vector2<f64>], i: usize, b: Band, out: &mut Vec<(Vector2<f64>, f64)>) {
+    fn side(&self, lines: &[Line; 6], corners: &[Vector2<f64>], i: usize, b: Band, out: &mut Vec<Sample>) {
         out.clear();
         let (image, roi) = (self.image, self.roi);
         let line = lines[i];
@@ -835,19 +882,9 @@ impl Sampler<'_> {
         let (y_lo, y_hi) = (i64::from(roi.y0) + 1, i64::from(roi.y0 + roi.height) - 2);
         // Outer loop along the side (columns for a more horizontal side, else rows).
         let (o_lo, o_hi, n_main, n_other) = if horizontal {
-            (
-                (lo.x.floor() as i64).max(x_lo),
-                (hi.x.ceil() as i64).min(x_hi),
-                line.n.y,
-                line.n.x,
-            )
+            (floor_i64(lo.x).max(x_lo), ceil_i64(hi.x).min(x_hi), line.n.y, line.n.x)
         } else {
-            (
-                (lo.y.floor() as i64).max(y_lo),
-                (hi.y.ceil() as i64).min(y_hi),
-                line.n.x,
-                line.n.y,
-            )
+            (floor_i64(lo.y).max(y_lo), ceil_i64(hi.y).min(y_hi), line.n.x, line.n.y)
         };
         if o_hi < o_lo {
             return;
@@ -856,6 +893,10 @@ impl Sampler<'_> {
         let stride = pick_stride(count.div_ceil(b.max_lines.max(1)).max(1), (n_other / n_main).abs());
         let half = b.band / n_main.abs();
         let (i_lo, i_hi) = if horizontal { (y_lo, y_hi) } else { (x_lo, x_hi) };
+        // Steps of the three signed distances from one pixel of a cross-section to the next.
+        let along = |l: &Line| if horizontal { l.n.y } else { l.n.x };
+        let (dt, dtp, dtn) = (along(&line), along(&prev), along(&next));
+        let (inv_dt, inv_dtp, inv_dtn) = (1.0 / dt, 1.0 / dtp, 1.0 / dtn);
         for o in (o_lo..=o_hi).step_by(stride) {
             let of = o as f64;
             let mid = (line.c - n_other * of) / n_main;
@@ -871,40 +912,49 @@ impl Sampler<'_> {
             if ends.iter().any(|e| prev.dist(e) > -b.clear || next.dist(e) > -b.clear) {
                 continue;
             }
-            let a0 = ((mid - half).floor() as i64).max(i_lo);
-            let a1 = ((mid + half).ceil() as i64).min(i_hi);
+            let a0 = floor_i64(mid - half).max(i_lo);
+            let a1 = ceil_i64(mid + half).min(i_hi);
             if a1 < a0 {
                 continue;
             }
-            // The three signed distances are linear along the cross-section: stepped, not
-            // recomputed per pixel.
+            // The three signed distances are linear along the cross-section, so each
+            // condition holds on an interval of it: the pixels taken are their intersection.
             let first = if horizontal {
                 Vector2::new(of, a0 as f64)
             } else {
                 Vector2::new(a0 as f64, of)
             };
-            let along = |l: &Line| if horizontal { l.n.y } else { l.n.x };
-            let (mut t, mut tp, mut tn) = (line.dist(&first), prev.dist(&first), next.dist(&first));
-            let (dt, dtp, dtn) = (along(&line), along(&prev), along(&next));
-            let (step, mut index) = if horizontal {
+            let (t, tp, tn) = (line.dist(&first), prev.dist(&first), next.dist(&first));
+            let (mut lo, mut hi) = (0i64, a1 - a0);
+            steps_within(t, dt, inv_dt, b.band, &mut lo, &mut hi);
+            steps_within(-t, -dt, -inv_dt, b.band, &mut lo, &mut hi);
+            steps_within(tp, dtp, inv_dtp, -b.clear, &mut lo, &mut hi);
+            steps_within(tn, dtn, inv_dtn, -b.clear, &mut lo, &mut hi);
+            if hi < lo {
+                continue;
+            }
+            let (step, index0) = if horizontal {
                 (w, a0 as usize * w + o as usize)
             } else {
                 (1, o as usize * w + a0 as usize)
             };
-            out.reserve((a1 - a0 + 1) as usize);
-            for inner in a0..=a1 {
-                if t.abs() <= b.band && tp <= -b.clear && tn <= -b.clear {
-                    let p = if horizontal {
-                        Vector2::new(of, inner as f64)
-                    } else {
-                        Vector2::new(inner as f64, of)
-                    };
-                    out.push((p, f64::from(image.data[index])));
-                }
-                t += dt;
-                tp += dtp;
-                tn += dtn;
-                index += step;
+            out.reserve((hi - lo + 1) as usize);
+            for j in lo..=hi {
+                let inner = (a0 + j) as f64;
+                let index = index0 + j as usize * step;
+                let Some(&g) = image.data.get(index) else {
+                    continue;
+                };
+                let p = if horizontal {
+                    Vector2::new(of, inner)
+                } else {
+                    Vector2::new(inner, of)
+                };
+                out.push(Sample {
+                    p,
+                    g: f64::from(g),
+                    index,
+                });
             }
         }
     }
@@ -1077,15 +1127,15 @@ fn side_error(i: usize, corners: &[Vector2<f64>], got: usize, roi: &Rect) -> Err
 
 /// Gradient-weighted total-least-squares line through the band's pixel centres; the
 /// weight is the squared gradient along the normal when it has the target's sign.
-fn gradient_line(image: &GrayImage, pixels: &[(Vector2<f64>, f64)], line: &Line, sign: f64) -> Option<(Line, SideFit)> {
+fn gradient_line(image: &GrayImage, pixels: &[Sample], line: &Line, sign: f64) -> Option<(Line, SideFit)> {
     let w = image.width as usize;
-    let at = |c: usize, r: usize| f64::from(image.data[r * w + c]);
+    // The sampler keeps one pixel in from the ROI's (and so the image's) edge.
+    let at = |i: usize| f64::from(image.data.get(i).copied().unwrap_or(0));
     let mut sw = 0.0;
     let mut mean = Vector2::zeros();
     let mut weights = Vec::with_capacity(pixels.len());
-    for (p, _) in pixels {
-        let (c, r) = (p.x as usize, p.y as usize);
-        let g = Vector2::new(at(c + 1, r) - at(c - 1, r), at(c, r + 1) - at(c, r - 1)) * 0.5;
+    for &Sample { p, index: i, .. } in pixels {
+        let g = Vector2::new(at(i + 1) - at(i - 1), at(i + w) - at(i - w)) * 0.5;
         // Inside brighter: the grey level falls outward, so g · n < 0.
         let gn = -sign * g.dot(&line.n);
         let wt = if gn > 0.0 { gn * gn } else { 0.0 };
@@ -1098,8 +1148,8 @@ fn gradient_line(image: &GrayImage, pixels: &[(Vector2<f64>, f64)], line: &Line,
     }
     mean /= sw;
     let mut cov = Matrix2::zeros();
-    for ((p, _), wt) in pixels.iter().zip(&weights) {
-        let d = p - mean;
+    for (s, wt) in pixels.iter().zip(&weights) {
+        let d = s.p - mean;
         cov += d * d.transpose() * *wt;
     }
     let eig = cov.symmetric_eigen();
@@ -1263,7 +1313,7 @@ const ACCEPT_STEP_PX: f64 = 0.05;
 /// outside level) of the blurred-edge model. Each iteration is one pass over the pixels
 /// (cost, gradient and normal matrix together); a step that raises the cost is halved.
 fn fit_edge_model(
-    pixels: &[(Vector2<f64>, f64)],
+    pixels: &[Sample],
     start: &Line,
     sigma0: f64,
     levels0: Option<(f64, f64)>,
@@ -1271,13 +1321,13 @@ fn fit_edge_model(
     max_iterations: usize,
 ) -> Option<EdgeFit> {
     let n_px = pixels.len() as f64;
-    let mid = pixels.iter().map(|(p, _)| p).sum::<Vector2<f64>>() / n_px;
+    let mid = pixels.iter().map(|s| s.p).sum::<Vector2<f64>>() / n_px;
     let n0 = start.n;
     let m0 = mid - n0 * start.dist(&mid);
     let levels = levels0.unwrap_or_else(|| {
         // Levels from the pixels well inside / outside the line.
         let (mut si, mut ni, mut so, mut no) = (0.0, 0.0, 0.0, 0.0);
-        for (p, g) in pixels {
+        for &Sample { p, g, .. } in pixels {
             let t = n0.dot(&(p - m0));
             if t < -1.5 {
                 si += g;
@@ -1391,7 +1441,7 @@ impl EdgeParams {
 }
 
 /// Sum of squared residuals, JᵀJ and Jᵀr of the edge model at `p`.
-fn normal_equations(pixels: &[(Vector2<f64>, f64)], p: &EdgeParams) -> (f64, SMatrix<f64, 5, 5>, SVector<f64, 5>) {
+fn normal_equations(pixels: &[Sample], p: &EdgeParams) -> (f64, SMatrix<f64, 5, 5>, SVector<f64, 5>) {
     let (a, w) = box_widths(&p.n);
     let s = p.v.max(0.0).sqrt();
     let u = Vector2::new(-p.n.y, p.n.x);
@@ -1409,7 +1459,7 @@ fn normal_equations(pixels: &[(Vector2<f64>, f64)], p: &EdgeParams) -> (f64, SMa
     const IN_IN: usize = 12;
     const OUT_OUT: usize = 14;
     let (mut n_in, mut n_out) = (0.0, 0.0);
-    for (q, g) in pixels {
+    for &Sample { p: q, g, .. } in pixels {
         let d = q - p.m;
         let t = p.n.dot(&d);
         if t.abs() > flat {
