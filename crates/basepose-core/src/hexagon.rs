@@ -1005,13 +1005,21 @@ fn refine_corners(
         samples: 0,
         length_px: 0.0,
     }; 6];
-    // Two passes of gradient lines on a subsample bring the lines within ~0.1 px.
-    for pass in 0..2 {
+    // Gradient lines on a subsample: as the result, two passes of 48 lines (the second on
+    // the window of the first's lines); as the start of the edge-model fit, whose first pass
+    // has a band of ±3.6 px and a blur to fit anyway, one pass of 24 lines (same vertex
+    // accuracy in the tests, 12 % fewer instructions per detection).
+    let (gradient_passes, gradient_lines) = if method == Subpixel::EdgeModel {
+        (1, 24)
+    } else {
+        (2, 48)
+    };
+    for pass in 0..gradient_passes {
         let width = if pass == 0 { 3.0 } else { 2.5 };
         let band = Band {
             band: width,
             clear: width + options.corner_margin_px,
-            max_lines: 48,
+            max_lines: gradient_lines,
         };
         for i in 0..6 {
             sampler.side(&lines, &corners, i, band, &mut buf);
