@@ -385,11 +385,24 @@ fn otsu_threshold(image: &GrayImage, roi: &Rect) -> Option<u8> {
     } else {
         1
     };
+    // Four interleaved histograms: a run of equal grey levels (a flat background) would
+    // otherwise make every increment wait for the previous store to the same bin.
+    let mut part = [[0u32; 256]; 4];
     for r in (roi.y0..roi.y0 + roi.height).step_by(step) {
         let row = &image.data[r as usize * w + roi.x0 as usize..][..roi.width as usize];
-        for &v in row {
-            hist[v as usize] += 1;
+        let mut quads = row.chunks_exact(4);
+        for q in &mut quads {
+            part[0][q[0] as usize] += 1;
+            part[1][q[1] as usize] += 1;
+            part[2][q[2] as usize] += 1;
+            part[3][q[3] as usize] += 1;
         }
+        for &v in quads.remainder() {
+            part[0][v as usize] += 1;
+        }
+    }
+    for (k, h) in hist.iter_mut().enumerate() {
+        *h = part.iter().map(|p| u64::from(p[k])).sum();
     }
     let total: f64 = hist.iter().sum::<u64>() as f64;
     let sum_all: f64 = hist.iter().enumerate().map(|(i, &h)| i as f64 * h as f64).sum();
@@ -471,7 +484,7 @@ fn label_blobs(image: &GrayImage, roi: &Rect, threshold: u8, classes: &[bool], m
         while c < row.len() {
             let bright = row[c] > threshold;
             let s = c;
-            // Skip whole 32-byte chunks of one class, then bytes: a chunk is all bright when
+            // Skip whole 64-byte chunks of one class, then 8-byte ones, then bytes: a chunk is all bright when
             // its minimum is, all dark when its maximum is (u8 min/max vectorise).
             let whole = |chunk: &[u8]| {
                 if bright {
@@ -480,8 +493,8 @@ fn label_blobs(image: &GrayImage, roi: &Rect, threshold: u8, classes: &[bool], m
                     chunk.iter().fold(0, |m, &v| m.max(v)) <= threshold
                 }
             };
-            while row.get(c..c + 32).is_some_and(whole) {
-                c += 32;
+            while row.get(c..c + 64).is_some_and(whole) {
+                c += 64;
             }
             // The chunk with the run's end: 8 bytes at a time up to it, then bytes.
             while row.get(c..c + 8).is_some_and(whole) {
