@@ -1237,8 +1237,9 @@ impl NormalTable {
             return (1.0, 0.0);
         }
         let u = (z + NORMAL_CUT) * NORMAL_NODES_PER_UNIT;
-        // u ∈ [0, 448]: the cast is the floor; z = 7 exactly uses the last interval.
-        let i = (u as usize).min(NORMAL_INTERVALS - 1);
+        // u ∈ [0, 448]: the cast is the floor (to i32: one instruction, where a cast to
+        // usize needs a fix-up for the unsigned range); z = 7 exactly uses the last interval.
+        let i = (u as i32).min(NORMAL_INTERVALS as i32 - 1) as usize;
         let f = u - i as f64;
         let (Some(n0), Some(n1)) = (self.nodes.get(i), self.nodes.get(i + 1)) else {
             return (if z > 0.0 { 1.0 } else { 0.0 }, 0.0);
