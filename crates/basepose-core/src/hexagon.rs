@@ -1068,8 +1068,16 @@ fn refine_corners(
                 if buf.len() < 12 {
                     return Err(side_error(i, &corners, buf.len(), roi));
                 }
-                let fit = fit_edge_model(&buf, &lines[i], sg, levels[i], sign, options.max_iterations)
-                    .ok_or_else(|| not_converged("the edge-model fit of a side"))?;
+                let fit = fit_edge_model(
+                    &buf,
+                    &lines[i],
+                    sg,
+                    levels[i],
+                    sign,
+                    options.max_iterations,
+                    ACCEPT_STEP_PX,
+                )
+                .ok_or_else(|| not_converged("the edge-model fit of a side"))?;
                 new_lines[i] = fit.line;
                 sigma[i] = fit.sigma;
                 levels[i] = Some((fit.inside, fit.outside));
@@ -1326,6 +1334,9 @@ struct EdgeFit {
     inside: f64,
     outside: f64,
     rms: f64,
+    /// Passes over the pixels (what the tests check the early stop against).
+    #[cfg_attr(not(test), allow(dead_code))]
+    evals: usize,
 }
 
 /// A Gauss-Newton step that moves the line by less than this (px) is the last one.
@@ -1341,6 +1352,7 @@ fn fit_edge_model(
     levels0: Option<(f64, f64)>,
     sign: f64,
     max_iterations: usize,
+    accept_step_px: f64,
 ) -> Option<EdgeFit> {
     let n_px = pixels.len() as f64;
     let mid = pixels.iter().map(|s| s.p).sum::<Vector2<f64>>() / n_px;
@@ -1377,7 +1389,9 @@ fn fit_edge_model(
     let mut best = (cur, f64::INFINITY);
     let mut halvings = 0;
     let mut steps = 0;
+    let mut evals = 0;
     for _ in 0..max_iterations + 7 {
+        evals += 1;
         let (cost, jtj, jtr) = normal_equations(pixels, &cur);
         if !cost.is_finite() {
             return None;
@@ -1412,11 +1426,14 @@ fn fit_edge_model(
         if line_step < 2e-4 {
             break;
         }
-        // Near the optimum the Gauss-Newton model is accurate: after a step of a few
-        // hundredths of a pixel the next one is below 2e-4 px (quadratic convergence), so a
-        // step that small is taken without the pass over the pixels that would only
-        // confirm it; its cost is the model's prediction |r − Jδ|² = cost − δᵀJᵀr.
-        if line_step < ACCEPT_STEP_PX {
+        // Near the optimum the Gauss-Newton model is accurate: once the blur has settled
+        // (σ² moves by < 0.01, or sits at its bound 0) a step of a few hundredths of a pixel
+        // leaves the next one below ~1e-4 px, so a step that small is taken without the
+        // pass over the pixels that would only confirm it; its cost is the model's
+        // prediction |r − Jδ|² = cost − δᵀJᵀr. (While σ² still moves, the line follows it:
+        // a 0.02 px step with σ² moving by 0.17 was followed by one of 2e-3 px.)
+        let blur_step = (cur.v + step[2]).clamp(0.0, 9.0) - cur.v;
+        if line_step < accept_step_px && blur_step.abs() < 0.01 {
             best = (cur.apply(&step), (cost - step.dot(&jtr)).max(0.0));
             break;
         }
@@ -1434,6 +1451,7 @@ fn fit_edge_model(
         inside: p.fin,
         outside: p.fout,
         rms: (cost / n_px.max(1.0)).sqrt(),
+        evals,
     })
 }
 
@@ -1911,6 +1929,57 @@ mod tests {
         assert!((c - 0.5).abs() < 1e-16 && (p - 0.398_942_280_401_432_7).abs() < 1e-16);
         let (c, _) = NORMAL.smooth_step(0.5, 2.0);
         assert!((c - 0.5 * libm::erfc(-1.0 / std::f64::consts::SQRT_2)).abs() < 1e-15);
+    }
+
+    /// A straight edge rendered by the model itself (σ = 0.6, noise σ = 2 grey levels),
+    /// fitted from a start 0.3 px and 0.5° off: the last step taken unconfirmed (the
+    /// default) lands within 5e-4 px of the fit iterated to convergence, at fewer passes.
+    #[test]
+    fn unconfirmed_last_step_matches_the_converged_fit() {
+        let mut rng = SceneRng::new(11);
+        for (angle, sigma) in [(0.3f64, 0.6), (1.1, 0.0), (0.05, 0.3)] {
+            let n = Vector2::new(angle.cos(), angle.sin());
+            let truth = Line {
+                n,
+                c: n.dot(&Vector2::new(50.2, 40.7)),
+            };
+            let (a, w) = box_widths(&n);
+            let mut pixels = Vec::new();
+            for r in 0..80 {
+                for col in 0..100 {
+                    let p = Vector2::new(f64::from(col), f64::from(r));
+                    let t = truth.dist(&p);
+                    if t.abs() <= 1.5 + 3.0 * sigma {
+                        let (f, _, _) = edge_profile(-t, a, w, sigma);
+                        let g = 30.0 + 190.0 * f + 2.0 * rng.gaussian();
+                        pixels.push(Sample { p, g, index: 0 });
+                    }
+                }
+            }
+            let turn = 0.5f64.to_radians();
+            let n0 = Vector2::new((angle + turn).cos(), (angle + turn).sin());
+            let start = Line {
+                n: n0,
+                c: n0.dot(&Vector2::new(50.2, 40.7)) + 0.3,
+            };
+            let fast = fit_edge_model(&pixels, &start, 0.7, None, 1.0, 8, ACCEPT_STEP_PX).unwrap();
+            let full = fit_edge_model(&pixels, &start, 0.7, None, 1.0, 30, 0.0).unwrap();
+            let mid = Vector2::new(50.2, 40.7);
+            let moved = |l: &Line| (l.dist(&mid) - truth.dist(&mid)).abs();
+            let tilt = (fast.line.n - full.line.n).norm();
+            assert!(
+                (fast.line.dist(&mid) - full.line.dist(&mid)).abs() < 5e-4 && tilt * 50.0 < 5e-4,
+                "angle {angle} σ {sigma}: offset {} vs {}, tilt {tilt:e}",
+                moved(&fast.line),
+                moved(&full.line)
+            );
+            assert!(fast.evals <= full.evals, "{} vs {} passes", fast.evals, full.evals);
+            // Both at the noise level of the truth.
+            assert!(
+                moved(&full.line) < 0.02 && (full.sigma - sigma).abs() < 0.05,
+                "{full:?}"
+            );
+        }
     }
 
     #[test]
