@@ -385,11 +385,24 @@ fn otsu_threshold(image: &GrayImage, roi: &Rect) -> Option<u8> {
     } else {
         1
     };
+    // Four interleaved histograms: a run of equal grey levels (a flat background) would
+    // otherwise make every increment wait for the previous store to the same bin.
+    let mut part = [[0u32; 256]; 4];
     for r in (roi.y0..roi.y0 + roi.height).step_by(step) {
         let row = &image.data[r as usize * w + roi.x0 as usize..][..roi.width as usize];
-        for &v in row {
-            hist[v as usize] += 1;
+        let mut quads = row.chunks_exact(4);
+        for q in &mut quads {
+            part[0][q[0] as usize] += 1;
+            part[1][q[1] as usize] += 1;
+            part[2][q[2] as usize] += 1;
+            part[3][q[3] as usize] += 1;
         }
+        for &v in quads.remainder() {
+            part[0][v as usize] += 1;
+        }
+    }
+    for (k, h) in hist.iter_mut().enumerate() {
+        *h = part.iter().map(|p| u64::from(p[k])).sum();
     }
     let total: f64 = hist.iter().sum::<u64>() as f64;
     let sum_all: f64 = hist.iter().enumerate().map(|(i, &h)| i as f64 * h as f64).sum();
@@ -471,18 +484,21 @@ fn label_blobs(image: &GrayImage, roi: &Rect, threshold: u8, classes: &[bool], m
         while c < row.len() {
             let bright = row[c] > threshold;
             let s = c;
-            // Skip whole 32-byte chunks of one class, then bytes: a chunk is all bright when
+            // Skip whole 64-byte chunks of one class, then 8-byte ones, then bytes: a chunk is all bright when
             // its minimum is, all dark when its maximum is (u8 min/max vectorise).
-            while let Some(chunk) = row.get(c..c + 32) {
-                let whole = if bright {
+            let whole = |chunk: &[u8]| {
+                if bright {
                     chunk.iter().fold(u8::MAX, |m, &v| m.min(v)) > threshold
                 } else {
                     chunk.iter().fold(0, |m, &v| m.max(v)) <= threshold
-                };
-                if !whole {
-                    break;
                 }
-                c += 32;
+            };
+            while row.get(c..c + 64).is_some_and(whole) {
+                c += 64;
+            }
+            // The chunk with the run's end: 8 bytes at a time up to it, then bytes.
+            while row.get(c..c + 8).is_some_and(whole) {
+                c += 8;
             }
             while c < row.len() && (row[c] > threshold) == bright {
                 c += 1;
@@ -818,10 +834,54 @@ struct Band {
     max_lines: usize,
 }
 
+/// One sampled pixel: its centre, grey level and index in the image buffer.
+#[derive(Debug, Clone, Copy)]
+struct Sample {
+    p: Vector2<f64>,
+    g: f64,
+    index: usize,
+}
+
+/// `x.floor() as i64` without the libm call (no SSE4.1 `roundsd` on baseline x86-64).
+#[inline(always)]
+fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if t as f64 > x {
+        t.saturating_sub(1)
+    } else {
+        t
+    }
+}
+
+/// `x.ceil() as i64` without the libm call.
+#[inline(always)]
+fn ceil_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) < x {
+        t.saturating_add(1)
+    } else {
+        t
+    }
+}
+
+/// Narrows the steps `j ∈ [lo, hi]` to those with `v0 + j·dv ≤ bound` (a linear condition
+/// holds on an interval of steps; `inv_dv` = 1/dv).
+#[inline(always)]
+fn steps_within(v0: f64, dv: f64, inv_dv: f64, bound: f64, lo: &mut i64, hi: &mut i64) {
+    let room = bound - v0;
+    if dv > 0.0 {
+        *hi = (*hi).min(floor_i64(room * inv_dv));
+    } else if dv < 0.0 {
+        *lo = (*lo).max(ceil_i64(room * inv_dv));
+    } else if !(room >= 0.0) {
+        *hi = -1;
+    }
+}
+
 impl Sampler<'_> {
     /// The pixels (centre, grey level) of side `i` (from corner i to corner i + 1) within
     /// the ROI, one pixel in from its edge so that gradients exist.
-    fn side(&self, lines: &[Line; 6], corners: &[Vector2<f64>], i: usize, b: Band, out: &mut Vec<(Vector2<f64>, f64)>) {
+    fn side(&self, lines: &[Line; 6], corners: &[Vector2<f64>], i: usize, b: Band, out: &mut Vec<Sample>) {
         out.clear();
         let (image, roi) = (self.image, self.roi);
         let line = lines[i];
@@ -835,19 +895,9 @@ impl Sampler<'_> {
         let (y_lo, y_hi) = (i64::from(roi.y0) + 1, i64::from(roi.y0 + roi.height) - 2);
         // Outer loop along the side (columns for a more horizontal side, else rows).
         let (o_lo, o_hi, n_main, n_other) = if horizontal {
-            (
-                (lo.x.floor() as i64).max(x_lo),
-                (hi.x.ceil() as i64).min(x_hi),
-                line.n.y,
-                line.n.x,
-            )
+            (floor_i64(lo.x).max(x_lo), ceil_i64(hi.x).min(x_hi), line.n.y, line.n.x)
         } else {
-            (
-                (lo.y.floor() as i64).max(y_lo),
-                (hi.y.ceil() as i64).min(y_hi),
-                line.n.x,
-                line.n.y,
-            )
+            (floor_i64(lo.y).max(y_lo), ceil_i64(hi.y).min(y_hi), line.n.x, line.n.y)
         };
         if o_hi < o_lo {
             return;
@@ -856,6 +906,10 @@ impl Sampler<'_> {
         let stride = pick_stride(count.div_ceil(b.max_lines.max(1)).max(1), (n_other / n_main).abs());
         let half = b.band / n_main.abs();
         let (i_lo, i_hi) = if horizontal { (y_lo, y_hi) } else { (x_lo, x_hi) };
+        // Steps of the three signed distances from one pixel of a cross-section to the next.
+        let along = |l: &Line| if horizontal { l.n.y } else { l.n.x };
+        let (dt, dtp, dtn) = (along(&line), along(&prev), along(&next));
+        let (inv_dt, inv_dtp, inv_dtn) = (1.0 / dt, 1.0 / dtp, 1.0 / dtn);
         for o in (o_lo..=o_hi).step_by(stride) {
             let of = o as f64;
             let mid = (line.c - n_other * of) / n_main;
@@ -871,40 +925,49 @@ impl Sampler<'_> {
             if ends.iter().any(|e| prev.dist(e) > -b.clear || next.dist(e) > -b.clear) {
                 continue;
             }
-            let a0 = ((mid - half).floor() as i64).max(i_lo);
-            let a1 = ((mid + half).ceil() as i64).min(i_hi);
+            let a0 = floor_i64(mid - half).max(i_lo);
+            let a1 = ceil_i64(mid + half).min(i_hi);
             if a1 < a0 {
                 continue;
             }
-            // The three signed distances are linear along the cross-section: stepped, not
-            // recomputed per pixel.
+            // The three signed distances are linear along the cross-section, so each
+            // condition holds on an interval of it: the pixels taken are their intersection.
             let first = if horizontal {
                 Vector2::new(of, a0 as f64)
             } else {
                 Vector2::new(a0 as f64, of)
             };
-            let along = |l: &Line| if horizontal { l.n.y } else { l.n.x };
-            let (mut t, mut tp, mut tn) = (line.dist(&first), prev.dist(&first), next.dist(&first));
-            let (dt, dtp, dtn) = (along(&line), along(&prev), along(&next));
-            let (step, mut index) = if horizontal {
+            let (t, tp, tn) = (line.dist(&first), prev.dist(&first), next.dist(&first));
+            let (mut lo, mut hi) = (0i64, a1 - a0);
+            steps_within(t, dt, inv_dt, b.band, &mut lo, &mut hi);
+            steps_within(-t, -dt, -inv_dt, b.band, &mut lo, &mut hi);
+            steps_within(tp, dtp, inv_dtp, -b.clear, &mut lo, &mut hi);
+            steps_within(tn, dtn, inv_dtn, -b.clear, &mut lo, &mut hi);
+            if hi < lo {
+                continue;
+            }
+            let (step, index0) = if horizontal {
                 (w, a0 as usize * w + o as usize)
             } else {
                 (1, o as usize * w + a0 as usize)
             };
-            out.reserve((a1 - a0 + 1) as usize);
-            for inner in a0..=a1 {
-                if t.abs() <= b.band && tp <= -b.clear && tn <= -b.clear {
-                    let p = if horizontal {
-                        Vector2::new(of, inner as f64)
-                    } else {
-                        Vector2::new(inner as f64, of)
-                    };
-                    out.push((p, f64::from(image.data[index])));
-                }
-                t += dt;
-                tp += dtp;
-                tn += dtn;
-                index += step;
+            out.reserve((hi - lo + 1) as usize);
+            for j in lo..=hi {
+                let inner = (a0 + j) as f64;
+                let index = index0 + j as usize * step;
+                let Some(&g) = image.data.get(index) else {
+                    continue;
+                };
+                let p = if horizontal {
+                    Vector2::new(of, inner)
+                } else {
+                    Vector2::new(inner, of)
+                };
+                out.push(Sample {
+                    p,
+                    g: f64::from(g),
+                    index,
+                });
             }
         }
     }
@@ -955,13 +1018,21 @@ fn refine_corners(
         samples: 0,
         length_px: 0.0,
     }; 6];
-    // Two passes of gradient lines on a subsample bring the lines within ~0.1 px.
-    for pass in 0..2 {
+    // Gradient lines on a subsample: as the result, two passes of 48 lines (the second on
+    // the window of the first's lines); as the start of the edge-model fit, whose first pass
+    // has a band of ±3.6 px and a blur to fit anyway, one pass of 24 lines (same vertex
+    // accuracy in the tests, 12 % fewer instructions per detection).
+    let (gradient_passes, gradient_lines) = if method == Subpixel::EdgeModel {
+        (1, 24)
+    } else {
+        (2, 48)
+    };
+    for pass in 0..gradient_passes {
         let width = if pass == 0 { 3.0 } else { 2.5 };
         let band = Band {
             band: width,
             clear: width + options.corner_margin_px,
-            max_lines: 48,
+            max_lines: gradient_lines,
         };
         for i in 0..6 {
             sampler.side(&lines, &corners, i, band, &mut buf);
@@ -997,8 +1068,16 @@ fn refine_corners(
                 if buf.len() < 12 {
                     return Err(side_error(i, &corners, buf.len(), roi));
                 }
-                let fit = fit_edge_model(&buf, &lines[i], sg, levels[i], sign, options.max_iterations)
-                    .ok_or_else(|| not_converged("the edge-model fit of a side"))?;
+                let fit = fit_edge_model(
+                    &buf,
+                    &lines[i],
+                    sg,
+                    levels[i],
+                    sign,
+                    options.max_iterations,
+                    ACCEPT_STEP_PX,
+                )
+                .ok_or_else(|| not_converged("the edge-model fit of a side"))?;
                 new_lines[i] = fit.line;
                 sigma[i] = fit.sigma;
                 levels[i] = Some((fit.inside, fit.outside));
@@ -1077,15 +1156,15 @@ fn side_error(i: usize, corners: &[Vector2<f64>], got: usize, roi: &Rect) -> Err
 
 /// Gradient-weighted total-least-squares line through the band's pixel centres; the
 /// weight is the squared gradient along the normal when it has the target's sign.
-fn gradient_line(image: &GrayImage, pixels: &[(Vector2<f64>, f64)], line: &Line, sign: f64) -> Option<(Line, SideFit)> {
+fn gradient_line(image: &GrayImage, pixels: &[Sample], line: &Line, sign: f64) -> Option<(Line, SideFit)> {
     let w = image.width as usize;
-    let at = |c: usize, r: usize| f64::from(image.data[r * w + c]);
+    // The sampler keeps one pixel in from the ROI's (and so the image's) edge.
+    let at = |i: usize| f64::from(image.data.get(i).copied().unwrap_or(0));
     let mut sw = 0.0;
     let mut mean = Vector2::zeros();
     let mut weights = Vec::with_capacity(pixels.len());
-    for (p, _) in pixels {
-        let (c, r) = (p.x as usize, p.y as usize);
-        let g = Vector2::new(at(c + 1, r) - at(c - 1, r), at(c, r + 1) - at(c, r - 1)) * 0.5;
+    for &Sample { p, index: i, .. } in pixels {
+        let g = Vector2::new(at(i + 1) - at(i - 1), at(i + w) - at(i - w)) * 0.5;
         // Inside brighter: the grey level falls outward, so g · n < 0.
         let gn = -sign * g.dot(&line.n);
         let wt = if gn > 0.0 { gn * gn } else { 0.0 };
@@ -1098,8 +1177,8 @@ fn gradient_line(image: &GrayImage, pixels: &[(Vector2<f64>, f64)], line: &Line,
     }
     mean /= sw;
     let mut cov = Matrix2::zeros();
-    for ((p, _), wt) in pixels.iter().zip(&weights) {
-        let d = p - mean;
+    for (s, wt) in pixels.iter().zip(&weights) {
+        let d = s.p - mean;
         cov += d * d.transpose() * *wt;
     }
     let eig = cov.symmetric_eigen();
@@ -1122,73 +1201,82 @@ fn gradient_line(image: &GrayImage, pixels: &[(Vector2<f64>, f64)], line: &Line,
     ))
 }
 
-/// `exp(x)` for `x ≤ 0` (clamped at −700; [`smooth_step`] needs [−24.5, 0]), inline and branch-free:
-/// `x = k ln 2 + r` with |r| ≤ ln 2 / 2 (ln 2 split in two so that r is exact), the
-/// degree-11 Taylor polynomial of `exp(r)` (truncation < 1e-14 relative), times `2^k` from
-/// the exponent bits. Relative error < 2e-14, far below the 1e-7 of Φ's approximation;
-/// the libm call it replaces was a fifth of a detection's time.
-#[inline(always)]
-fn exp_neg(x: f64) -> f64 {
-    // fdlibm's split of ln 2, digit for digit.
-    #[allow(clippy::excessive_precision)]
-    const LN2_HI: f64 = 6.931_471_803_691_238_2e-1;
-    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
-    // 1/n! for n = 10 … 0 (Horner from 1/11!).
-    const INV_FACT: [f64; 11] = [
-        1.0 / 3_628_800.0,
-        1.0 / 362_880.0,
-        1.0 / 40_320.0,
-        1.0 / 5_040.0,
-        1.0 / 720.0,
-        1.0 / 120.0,
-        1.0 / 24.0,
-        1.0 / 6.0,
-        0.5,
-        1.0,
-        1.0,
-    ];
-    let x = x.clamp(-700.0, 0.0);
-    // Nearest integer for x ≤ 0 by truncation (a cast; `round` is a libm call on SSE2).
-    let k = (x * std::f64::consts::LOG2_E - 0.5) as i64;
-    let kf = k as f64;
-    let r = (x - kf * LN2_HI) - kf * LN2_LO;
-    let mut p = 1.0 / 39_916_800.0;
-    for c in INV_FACT {
-        p = p * r + c;
-    }
-    // k ∈ [−1010, 0]: 2^k is a normal number.
-    p * f64::from_bits(((k + 1023) as u64) << 52)
+/// Nodes per unit of z in [`NormalTable`].
+const NORMAL_NODES_PER_UNIT: f64 = 32.0;
+/// Φ's tails beyond this many σ are cut (0 or 1 exactly).
+const NORMAL_CUT: f64 = 7.0;
+/// Intervals of [`NormalTable`] on [−7, 7].
+const NORMAL_INTERVALS: usize = 448;
+
+/// Φ and φ of the standard normal on z ∈ [−7, 7] every 1/32, for cubic Hermite
+/// interpolation: per node (Φ, hφ, φ, hφ') with h = 1/32 and φ' = −zφ, so that both are
+/// interpolated with their exact derivatives. The interpolation error is at most
+/// h⁴/384 · max|Φ⁗| ≈ 3.4e-9 for Φ (and 3e-9 for φ), well below the 1.5e-7 of the
+/// Abramowitz & Stegun 7.1.26 formula it replaces, at a third of its cost (no
+/// exponential, no division: those were over a third of a blurred frame's detection).
+#[derive(Debug)]
+struct NormalTable {
+    nodes: Vec<[f64; 4]>,
 }
 
-/// (Φ(z), φ(z)) of the standard normal for z = y/σ, from one exponential: Abramowitz &
-/// Stegun 7.1.26 (|error of Φ| < 1e-7) writes erfc(x) = poly(t)·exp(−x²), and
-/// exp(−x²) with x = |z|/√2 is √(2π)·φ(z). Tails beyond 7σ are cut.
-#[inline]
-fn smooth_step(y: f64, inv_sigma: f64) -> (f64, f64) {
-    let z = y * inv_sigma;
-    if z < -7.0 {
-        return (0.0, 0.0);
+/// Built on first use from libm's `erfc` and `exp` (correctly rounded to ~1 ulp).
+static NORMAL: std::sync::LazyLock<NormalTable> = std::sync::LazyLock::new(|| {
+    let h = 1.0 / NORMAL_NODES_PER_UNIT;
+    let nodes = (0..=NORMAL_INTERVALS)
+        .map(|i| {
+            let z = -NORMAL_CUT + i as f64 * h;
+            let cdf = 0.5 * libm::erfc(-z * std::f64::consts::FRAC_1_SQRT_2);
+            let pdf = libm::exp(-0.5 * z * z) * 0.398_942_280_401_432_7;
+            [cdf, h * pdf, pdf, -h * z * pdf]
+        })
+        .collect();
+    NormalTable { nodes }
+});
+
+impl NormalTable {
+    /// (Φ(z), φ(z)) of the standard normal for z = y/σ; tails beyond 7σ are cut.
+    #[inline(always)]
+    fn smooth_step(&self, y: f64, inv_sigma: f64) -> (f64, f64) {
+        let z = y * inv_sigma;
+        if z < -NORMAL_CUT {
+            return (0.0, 0.0);
+        }
+        if z > NORMAL_CUT {
+            return (1.0, 0.0);
+        }
+        let u = (z + NORMAL_CUT) * NORMAL_NODES_PER_UNIT;
+        // u ∈ [0, 448]: the cast is the floor (to i32: one instruction, where a cast to
+        // usize needs a fix-up for the unsigned range); z = 7 exactly uses the last interval.
+        let i = (u as i32).min(NORMAL_INTERVALS as i32 - 1) as usize;
+        let f = u - i as f64;
+        let (Some(n0), Some(n1)) = (self.nodes.get(i), self.nodes.get(i + 1)) else {
+            return (if z > 0.0 { 1.0 } else { 0.0 }, 0.0);
+        };
+        // Cubic Hermite basis on [0, 1].
+        let f2 = f * f;
+        let f3 = f2 * f;
+        let h01 = 3.0 * f2 - 2.0 * f3;
+        let h00 = 1.0 - h01;
+        let h10 = f3 - 2.0 * f2 + f;
+        let h11 = f3 - f2;
+        (
+            h00 * n0[0] + h10 * n0[1] + h01 * n1[0] + h11 * n1[1],
+            h00 * n0[2] + h10 * n0[3] + h01 * n1[2] + h11 * n1[3],
+        )
     }
-    if z > 7.0 {
-        return (1.0, 0.0);
-    }
-    let e = exp_neg(-0.5 * z * z);
-    let t = 1.0 / (1.0 + 0.327_591_1 * std::f64::consts::FRAC_1_SQRT_2 * z.abs());
-    let poly =
-        t * (0.254_829_592 + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
-    let tail = 0.5 * poly * e; // Φ(−|z|)
-    let phi = e * 0.398_942_280_401_432_7;
-    if z >= 0.0 {
-        (1.0 - tail, phi)
-    } else {
-        (tail, phi)
-    }
+}
+
+/// [`edge_profile_in`] with the shared table.
+#[cfg(test)]
+fn edge_profile(x: f64, a: f64, w: f64, sigma: f64) -> (f64, f64, f64) {
+    edge_profile_in(&NORMAL, x, a, w, sigma)
 }
 
 /// The edge profile F(x) = P(U_a + U_w + σZ ≤ x) and its derivatives dF/dx and dF/d(σ²)
-/// (see the module documentation), for box widths `a ≥ w ≥ 0`.
-#[inline]
-fn edge_profile(x: f64, a: f64, w: f64, sigma: f64) -> (f64, f64, f64) {
+/// (see the module documentation), for box widths `a ≥ w ≥ 0`; `table` is [`NORMAL`],
+/// fetched once per pass over the pixels.
+#[inline(always)]
+fn edge_profile_in(table: &NormalTable, x: f64, a: f64, w: f64, sigma: f64) -> (f64, f64, f64) {
     let h1 = 0.5 * (a + w);
     let h2 = 0.5 * (a - w);
     if sigma < 1e-6 {
@@ -1217,7 +1305,7 @@ fn edge_profile(x: f64, a: f64, w: f64, sigma: f64) -> (f64, f64, f64) {
     let inv = 1.0 / sigma;
     // For each offset: (S, P, Q) of y = x + offset.
     let spq = |y: f64| {
-        let (s, phi) = smooth_step(y, inv);
+        let (s, phi) = table.smooth_step(y, inv);
         let p = y * s + sigma * phi;
         let q = 0.5 * ((y * y + sigma * sigma) * s + y * sigma * phi);
         (s, p, q, phi * inv)
@@ -1246,27 +1334,34 @@ struct EdgeFit {
     inside: f64,
     outside: f64,
     rms: f64,
+    /// Passes over the pixels (what the tests check the early stop against).
+    #[cfg_attr(not(test), allow(dead_code))]
+    evals: usize,
 }
+
+/// A Gauss-Newton step that moves the line by less than this (px) is the last one.
+const ACCEPT_STEP_PX: f64 = 0.05;
 
 /// Gauss-Newton on (rotation α about the band's centre, offset δ, σ², inside level,
 /// outside level) of the blurred-edge model. Each iteration is one pass over the pixels
 /// (cost, gradient and normal matrix together); a step that raises the cost is halved.
 fn fit_edge_model(
-    pixels: &[(Vector2<f64>, f64)],
+    pixels: &[Sample],
     start: &Line,
     sigma0: f64,
     levels0: Option<(f64, f64)>,
     sign: f64,
     max_iterations: usize,
+    accept_step_px: f64,
 ) -> Option<EdgeFit> {
     let n_px = pixels.len() as f64;
-    let mid = pixels.iter().map(|(p, _)| p).sum::<Vector2<f64>>() / n_px;
+    let mid = pixels.iter().map(|s| s.p).sum::<Vector2<f64>>() / n_px;
     let n0 = start.n;
     let m0 = mid - n0 * start.dist(&mid);
     let levels = levels0.unwrap_or_else(|| {
         // Levels from the pixels well inside / outside the line.
         let (mut si, mut ni, mut so, mut no) = (0.0, 0.0, 0.0, 0.0);
-        for (p, g) in pixels {
+        for &Sample { p, g, .. } in pixels {
             let t = n0.dot(&(p - m0));
             if t < -1.5 {
                 si += g;
@@ -1294,7 +1389,9 @@ fn fit_edge_model(
     let mut best = (cur, f64::INFINITY);
     let mut halvings = 0;
     let mut steps = 0;
+    let mut evals = 0;
     for _ in 0..max_iterations + 7 {
+        evals += 1;
         let (cost, jtj, jtr) = normal_equations(pixels, &cur);
         if !cost.is_finite() {
             return None;
@@ -1323,8 +1420,21 @@ fn fit_edge_model(
             a[(k, k)] = a[(k, k)] * (1.0 + 1e-9) + 1e-12;
         }
         let step = a.cholesky()?.solve(&jtr);
-        // Converged: the line moves by less than 2e-4 px along a 100 px side.
-        if step[1].abs() < 2e-4 && (step[0] * 50.0).abs() < 2e-4 {
+        // How far the step moves the line (offset, or the end of a 100 px side).
+        let line_step = step[1].abs().max((step[0] * 50.0).abs());
+        // Converged: the line moves by less than 2e-4 px.
+        if line_step < 2e-4 {
+            break;
+        }
+        // Near the optimum the Gauss-Newton model is accurate: once the blur has settled
+        // (σ² moves by < 0.01, or sits at its bound 0) a step of a few hundredths of a pixel
+        // leaves the next one below ~1e-4 px, so a step that small is taken without the
+        // pass over the pixels that would only confirm it; its cost is the model's
+        // prediction |r − Jδ|² = cost − δᵀJᵀr. (While σ² still moves, the line follows it:
+        // a 0.02 px step with σ² moving by 0.17 was followed by one of 2e-3 px.)
+        let blur_step = (cur.v + step[2]).clamp(0.0, 9.0) - cur.v;
+        if line_step < accept_step_px && blur_step.abs() < 0.01 {
+            best = (cur.apply(&step), (cost - step.dot(&jtr)).max(0.0));
             break;
         }
         base = Some((cur, cost, step));
@@ -1341,6 +1451,7 @@ fn fit_edge_model(
         inside: p.fin,
         outside: p.fout,
         rms: (cost / n_px.max(1.0)).sqrt(),
+        evals,
     })
 }
 
@@ -1370,7 +1481,7 @@ impl EdgeParams {
 }
 
 /// Sum of squared residuals, JᵀJ and Jᵀr of the edge model at `p`.
-fn normal_equations(pixels: &[(Vector2<f64>, f64)], p: &EdgeParams) -> (f64, SMatrix<f64, 5, 5>, SVector<f64, 5>) {
+fn normal_equations(pixels: &[Sample], p: &EdgeParams) -> (f64, SMatrix<f64, 5, 5>, SVector<f64, 5>) {
     let (a, w) = box_widths(&p.n);
     let s = p.v.max(0.0).sqrt();
     let u = Vector2::new(-p.n.y, p.n.x);
@@ -1379,10 +1490,31 @@ fn normal_equations(pixels: &[(Vector2<f64>, f64)], p: &EdgeParams) -> (f64, SMa
     let mut upper = [0.0f64; 15];
     let mut jtr = [0.0f64; 5];
     let mut cost = 0.0;
-    for (q, g) in pixels {
+    // Beyond h₁ + 7σ from the line a pixel is wholly inside or outside (Φ's tails are cut
+    // at 7σ, so the profile is exactly 0 or 1 there): its residual depends only on one level
+    // (J = e₃ or e₄), and the profile need not be evaluated.
+    let flat = 0.5 * (a + w) + NORMAL_CUT * s;
+    let table: &NormalTable = &NORMAL;
+    // (Row-major index of the level entries (3, 3) and (4, 4) in `upper`.)
+    const IN_IN: usize = 12;
+    const OUT_OUT: usize = 14;
+    let (mut n_in, mut n_out) = (0.0, 0.0);
+    for &Sample { p: q, g, .. } in pixels {
         let d = q - p.m;
         let t = p.n.dot(&d);
-        let (cov, dens, dv) = edge_profile(-t, a, w, s);
+        if t.abs() > flat {
+            let r = if t < 0.0 { g - p.fin } else { g - p.fout };
+            cost += r * r;
+            if t < 0.0 {
+                jtr[3] += r;
+                n_in += 1.0;
+            } else {
+                jtr[4] += r;
+                n_out += 1.0;
+            }
+            continue;
+        }
+        let (cov, dens, dv) = edge_profile_in(table, -t, a, w, s);
         let r = g - (p.fout + e * cov);
         cost += r * r;
         // ∂I/∂t = −e·F'(−t); ∂t/∂α = along-side coordinate, ∂t/∂δ = −1.
@@ -1396,6 +1528,8 @@ fn normal_equations(pixels: &[(Vector2<f64>, f64)], p: &EdgeParams) -> (f64, SMa
             }
         }
     }
+    upper[IN_IN] += n_in;
+    upper[OUT_OUT] += n_out;
     let mut jtj = SMatrix::<f64, 5, 5>::zeros();
     let mut k = 0;
     for a in 0..5 {
@@ -1770,15 +1904,82 @@ mod tests {
     }
 
     #[test]
-    fn exp_neg_matches_std_exp() {
-        let mut worst = 0.0f64;
-        for i in 0..=30_000 {
-            let x = -30.0 * f64::from(i) / 30_000.0;
-            worst = worst.max((exp_neg(x) / x.exp() - 1.0).abs());
+    fn normal_table_matches_erfc_and_exp() {
+        let (mut worst_cdf, mut worst_pdf) = (0.0f64, 0.0f64);
+        for i in 0..=100_000 {
+            let z = -7.5 + 15.0 * f64::from(i) / 100_000.0;
+            let (cdf, pdf) = NORMAL.smooth_step(z, 1.0);
+            let (cut_cdf, cut_pdf) = if z < -7.0 {
+                (0.0, 0.0)
+            } else if z > 7.0 {
+                (1.0, 0.0)
+            } else {
+                (
+                    0.5 * libm::erfc(-z / std::f64::consts::SQRT_2),
+                    (-0.5 * z * z).exp() / (2.0 * std::f64::consts::PI).sqrt(),
+                )
+            };
+            worst_cdf = worst_cdf.max((cdf - cut_cdf).abs());
+            worst_pdf = worst_pdf.max((pdf - cut_pdf).abs());
         }
-        assert!(worst < 2e-14, "worst relative error {worst:e}");
-        assert_eq!(exp_neg(0.0), 1.0);
-        assert!(exp_neg(-1e6) >= 0.0 && exp_neg(-1e6) < 1e-300);
+        // The Hermite bound h⁴/384 · max|Φ⁗| with h = 1/32 is 3.4e-9.
+        assert!(worst_cdf < 4e-9 && worst_pdf < 4e-9, "Φ {worst_cdf:e} φ {worst_pdf:e}");
+        // Exact at the nodes, and 1/σ scales y (y = 0.5, σ = 0.5: z = 1).
+        let (c, p) = NORMAL.smooth_step(0.0, 1.0);
+        assert!((c - 0.5).abs() < 1e-16 && (p - 0.398_942_280_401_432_7).abs() < 1e-16);
+        let (c, _) = NORMAL.smooth_step(0.5, 2.0);
+        assert!((c - 0.5 * libm::erfc(-1.0 / std::f64::consts::SQRT_2)).abs() < 1e-15);
+    }
+
+    /// A straight edge rendered by the model itself (σ = 0.6, noise σ = 2 grey levels),
+    /// fitted from a start 0.3 px and 0.5° off: the last step taken unconfirmed (the
+    /// default) lands within 5e-4 px of the fit iterated to convergence, at fewer passes.
+    #[test]
+    fn unconfirmed_last_step_matches_the_converged_fit() {
+        let mut rng = SceneRng::new(11);
+        for (angle, sigma) in [(0.3f64, 0.6), (1.1, 0.0), (0.05, 0.3)] {
+            let n = Vector2::new(angle.cos(), angle.sin());
+            let truth = Line {
+                n,
+                c: n.dot(&Vector2::new(50.2, 40.7)),
+            };
+            let (a, w) = box_widths(&n);
+            let mut pixels = Vec::new();
+            for r in 0..80 {
+                for col in 0..100 {
+                    let p = Vector2::new(f64::from(col), f64::from(r));
+                    let t = truth.dist(&p);
+                    if t.abs() <= 1.5 + 3.0 * sigma {
+                        let (f, _, _) = edge_profile(-t, a, w, sigma);
+                        let g = 30.0 + 190.0 * f + 2.0 * rng.gaussian();
+                        pixels.push(Sample { p, g, index: 0 });
+                    }
+                }
+            }
+            let turn = 0.5f64.to_radians();
+            let n0 = Vector2::new((angle + turn).cos(), (angle + turn).sin());
+            let start = Line {
+                n: n0,
+                c: n0.dot(&Vector2::new(50.2, 40.7)) + 0.3,
+            };
+            let fast = fit_edge_model(&pixels, &start, 0.7, None, 1.0, 8, ACCEPT_STEP_PX).unwrap();
+            let full = fit_edge_model(&pixels, &start, 0.7, None, 1.0, 30, 0.0).unwrap();
+            let mid = Vector2::new(50.2, 40.7);
+            let moved = |l: &Line| (l.dist(&mid) - truth.dist(&mid)).abs();
+            let tilt = (fast.line.n - full.line.n).norm();
+            assert!(
+                (fast.line.dist(&mid) - full.line.dist(&mid)).abs() < 5e-4 && tilt * 50.0 < 5e-4,
+                "angle {angle} σ {sigma}: offset {} vs {}, tilt {tilt:e}",
+                moved(&fast.line),
+                moved(&full.line)
+            );
+            assert!(fast.evals <= full.evals, "{} vs {} passes", fast.evals, full.evals);
+            // Both at the noise level of the truth.
+            assert!(
+                moved(&full.line) < 0.02 && (full.sigma - sigma).abs() < 0.05,
+                "{full:?}"
+            );
+        }
     }
 
     #[test]
