@@ -753,7 +753,7 @@ impl NormalAccumulator {
 }
 
 /// The (f, S) part of [`observability`] from the normal matrix `JᵀJ`.
-fn observability_from_normal(
+pub(crate) fn observability_from_normal(
     jtj: &SMatrix<f64, 8, 8>,
     intr: &Intrinsics,
     planar_condition: Option<f64>,

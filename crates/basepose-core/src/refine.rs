@@ -75,7 +75,7 @@ use crate::camera::{
 };
 use crate::error::{check_positive, Error, Result};
 use crate::lines::{
-    linear_solution, observability, principal_axes, validate_correspondences_min, validate_for_lines, Axes,
+    linear_solution, observability_from_normal, principal_axes, validate_correspondences_min, validate_for_lines, Axes,
     CameraEstimate, LineMethod, LineOptions,
 };
 use crate::pnp::{
@@ -1521,7 +1521,11 @@ fn finish(
     method: LineMethod,
 ) -> Result<CameraEstimate> {
     let st = won.state;
-    let (jtj, ss) = prob.normal_full(&st, &estimated)?;
+    // The normal matrix on the estimated parameters and, always, on (f, S, δθ, T): its
+    // 8×8 block is what the observability figures need, so they take no second pass.
+    let mut accumulated = estimated;
+    accumulated[..8].fill(true);
+    let (jtj, ss) = prob.normal_full(&st, &accumulated)?;
     // An overflowing model (e.g. f/dx beyond f64 for a subnormal pixel pitch) gives an
     // infinite cost and NaN normal equations: an error, never an Ok with NaN in it.
     if !ss.is_finite() || jtj.as_slice().iter().any(|v| !v.is_finite()) {
@@ -1562,11 +1566,9 @@ fn finish(
         });
     }
     let covariance = full.map(|c| c.fixed_view::<8, 8>(0, 0).into_owned());
-    let obs = observability(
-        &prob.sensor,
+    let obs = observability_from_normal(
+        &jtj.fixed_view::<8, 8>(0, 0).into_owned(),
         &st.intr,
-        &st.pose,
-        prob.points,
         None,
         options.line.focal_flag_per_px,
     );
