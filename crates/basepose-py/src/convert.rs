@@ -3,8 +3,10 @@
 //! a wrong shape or a NaN/inf raises `InvalidInputError` naming the argument.
 
 use nalgebra::{Matrix3, Matrix4, Vector2, Vector3};
-use numpy::ndarray::Array2;
-use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLikeDyn, PyArrayMethods, PyUntypedArrayMethods};
+use numpy::ndarray::{Array2, ArrayView2};
+use numpy::{
+    AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLikeDyn, PyArrayMethods, PyUntypedArrayMethods, ToPyArray,
+};
 use pyo3::prelude::*;
 
 use crate::errors::invalid;
@@ -19,6 +21,14 @@ fn as_f64<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<PyArrayLikeDyn<'
 /// place (one memcpy when C-contiguous); anything else goes through `numpy.asarray`.
 fn read_f64(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(Vec<usize>, Vec<f64>)> {
     if let Ok(a) = obj.cast::<numpy::PyArrayDyn<f64>>() {
+        // A contiguous 1-D array (C and Fortran order coincide) is copied out at once: no
+        // dynamic borrow to take and release, which costs more than the copy for the
+        // small vectors of a per-frame call.
+        if a.ndim() == 1 {
+            if let Ok(data) = a.to_vec() {
+                return Ok((a.shape().to_vec(), data));
+            }
+        }
         let ro = a.try_readonly().map_err(|e| invalid(name, e.to_string()))?;
         let shape = ro.shape().to_vec();
         // ndarray's as_slice is Some only in standard (C) order; numpy's would also
@@ -117,7 +127,13 @@ pub fn to_array<'py, const R: usize, const C: usize>(
     py: Python<'py>,
     m: &nalgebra::SMatrix<f64, R, C>,
 ) -> Bound<'py, PyArray2<f64>> {
-    Array2::from_shape_fn((R, C), |(i, j)| m[(i, j)]).into_pyarray(py)
+    // nalgebra stores columns; the transpose's storage is the row-major (C-order) data,
+    // which numpy copies into an array it owns (no Rust-owned buffer to wrap).
+    let t = m.transpose();
+    match ArrayView2::from_shape((R, C), t.as_slice()) {
+        Ok(view) => view.to_pyarray(py),
+        Err(_) => Array2::from_shape_fn((R, C), |(i, j)| m[(i, j)]).into_pyarray(py),
+    }
 }
 
 /// A list of 2-vectors as an (N, 2) array.
