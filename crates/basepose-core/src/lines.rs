@@ -17,7 +17,7 @@
 //!
 //! The work is kept to what that needs: `MᵀM` is accumulated from the pairs' rows (rank-1
 //! updates, M itself is never stored), its eigenvalues (the squared singular values, all
-//! reported) and its one smallest eigenvector come from [`crate::eigen::smallest_eigenpair`]
+//! reported) and its one smallest eigenvector come from `eigen::smallest_eigenpair`
 //! (tridiagonalisation, eigenvalue-only QL, tridiagonal inverse iteration), and only an
 //! ill-conditioned M (σ_{k−1}/σ₁ ≤ 1e-3, where squaring loses the small singular values)
 //! takes the SVD of M. Up to 16 points, nothing is allocated but the result.
