@@ -527,7 +527,7 @@ def run_fk(n_batch: int, seed: int):
             out[i] = pin.updateFramePlacement(model, data, fid_tip).homogeneous
 
     res.update(time_interleaved({"bp_fk_batch": lambda: chain.fk_batch(Q), "pin_loop_bare": pin_loop_bare,
-                                 "pin_loop_out": pin_loop_out, "bp_loop": bp_loop}, 1, repeat=5, min_seconds=0.0))
+                                 "pin_loop_out": pin_loop_out, "bp_loop": bp_loop}, 1, repeat=9, min_seconds=0.0))
     batch = chain.fk_batch(Q)
     assert float(np.max(np.abs(batch - out))) < 1e-9
     return res

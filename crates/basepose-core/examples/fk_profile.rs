@@ -59,6 +59,18 @@ fn main() {
                 "batch of {rows}: {whole:.2} ms (best of 30, {} threads)",
                 rayon::current_num_threads()
             );
+            let fresh = (0..30)
+                .map(|_| {
+                    let t = std::time::Instant::now();
+                    let mut buf = vec![0.0; 16 * rows];
+                    chain
+                        .fk_batch_into(std::hint::black_box(&q), &FkOptions::default(), &mut buf)
+                        .expect("in limits");
+                    std::hint::black_box(&buf);
+                    t.elapsed().as_secs_f64() * 1e3
+                })
+                .fold(f64::INFINITY, f64::min);
+            println!("batch of {rows} into a fresh zeroed buffer: {fresh:.2} ms (best of 30)");
         }
         "single" => {
             for row in q.chunks_exact(6) {

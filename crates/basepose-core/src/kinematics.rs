@@ -1114,6 +1114,72 @@ impl SerialChain {
         Ok(())
     }
 
+    /// [`SerialChain::fk_batch_with`] as one flat vector of row-major 4×4 homogeneous
+    /// matrices (16 values per configuration, ready to be an (M, 4, 4) array). Unlike
+    /// [`SerialChain::fk_batch_into`] nothing is zero-filled first: each block of
+    /// configurations is written once into fresh memory, which saves a pass over the
+    /// output (12.8 MB for 100,000 rows). Errors as `fk_batch_with`'s, naming the first bad
+    /// row.
+    pub fn fk_batch_matrices(&self, q_rows: &[f64], options: &FkOptions) -> Result<Vec<f64>> {
+        let dof = self.dof();
+        let rows = q_rows.len().checked_div(dof).unwrap_or(0);
+        if !q_rows.len().is_multiple_of(dof) {
+            return Err(Error::BadShape {
+                argument: "joints".into(),
+                expected: format!("(M, {dof})"),
+                got: format!("{} values", q_rows.len()),
+            });
+        }
+        if rows == 0 {
+            return Ok(Vec::new());
+        }
+        let check_limits = options.check_limits;
+        let ok = |q: &[f64]| q.chunks_exact(dof).all(|row| self.row_ok(row, check_limits));
+        let all_ok = if rows >= PARALLEL_MIN_ROWS {
+            q_rows.par_chunks(dof * CHUNK_ROWS).all(ok)
+        } else {
+            ok(q_rows)
+        };
+        if !all_ok {
+            for (row, q) in q_rows.chunks_exact(dof).enumerate() {
+                self.check_joints(q, options).map_err(|e| Error::InRow {
+                    argument: "joints",
+                    row,
+                    error: Box::new(e),
+                })?;
+            }
+        }
+        let block = |q: &[f64]| -> [f64; 16 * BLOCK_ROWS] {
+            let mut m = [0.0; 16 * BLOCK_ROWS];
+            self.fk_block(q, &mut m);
+            m
+        };
+        let full = rows / BLOCK_ROWS;
+        let mut blocks = Vec::with_capacity(full + 1);
+        let (whole, rest) = q_rows.split_at(full * BLOCK_ROWS * dof);
+        if rows >= PARALLEL_MIN_ROWS {
+            whole
+                .par_chunks_exact(BLOCK_ROWS * dof)
+                .with_min_len(CHUNK_ROWS / BLOCK_ROWS)
+                .map(block)
+                .collect_into_vec(&mut blocks);
+        } else {
+            blocks.extend(whole.chunks_exact(BLOCK_ROWS * dof).map(block));
+        }
+        if !rest.is_empty() {
+            // The last rows fill a block with copies of the last one (lanes are independent,
+            // so the real rows keep their bits); the copies are cut off below.
+            let mut padded = rest.to_vec();
+            while padded.len() < BLOCK_ROWS * dof {
+                padded.extend_from_within(rest.len() - dof..rest.len());
+            }
+            blocks.push(block(&padded));
+        }
+        let mut flat = blocks.into_flattened();
+        flat.truncate(16 * rows);
+        Ok(flat)
+    }
+
     /// `base_from_tip` for a list of joint vectors (each of length `dof`), limits checked.
     pub fn fk_batch_rows<R: AsRef<[f64]> + Sync>(&self, rows: &[R]) -> Result<Vec<Pose>> {
         self.fk_batch_rows_with(rows, &FkOptions::default())

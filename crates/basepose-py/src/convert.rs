@@ -21,10 +21,11 @@ fn as_f64<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<PyArrayLikeDyn<'
 /// place (one memcpy when C-contiguous); anything else goes through `numpy.asarray`.
 fn read_f64(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(Vec<usize>, Vec<f64>)> {
     if let Ok(a) = obj.cast::<numpy::PyArrayDyn<f64>>() {
-        // A contiguous 1-D array (C and Fortran order coincide) is copied out at once: no
-        // dynamic borrow to take and release, which costs more than the copy for the
-        // small vectors of a per-frame call.
-        if a.ndim() == 1 {
+        // A C-contiguous array is copied out at once: no dynamic borrow to take and
+        // release, which costs more than the copy for the small arrays of a per-frame
+        // call. (`to_vec` alone would also take Fortran order, whose memory is not
+        // row-major.)
+        if a.is_c_contiguous() {
             if let Ok(data) = a.to_vec() {
                 return Ok((a.shape().to_vec(), data));
             }

@@ -195,12 +195,12 @@ impl PySerialChain {
     ) -> PyResult<Bound<'py, PyArray3<f64>>> {
         let opts = fk_options(allow_outside_limits);
         let chain = &self.inner;
+        // The matrices are written once into fresh memory (no zero-filled buffer first)
+        // and the vector becomes the array's storage without a copy.
         let run = |rows: usize, flat: &[f64]| -> PyResult<Bound<'py, PyArray3<f64>>> {
-            let mut out = Array3::<f64>::zeros((rows, 4, 4));
-            let buf = out
-                .as_slice_mut()
-                .ok_or_else(|| invalid("Q", "internal: output not contiguous"))?;
-            py.detach(|| chain.fk_batch_into(flat, &opts, buf)).py_err()?;
+            let values = py.detach(|| chain.fk_batch_matrices(flat, &opts)).py_err()?;
+            let out = Array3::from_shape_vec((rows, 4, 4), values)
+                .map_err(|e| invalid("Q", format!("internal: output shape ({e})")))?;
             Ok(out.into_pyarray(py))
         };
         // A C-contiguous float64 (M, dof) array is read in place: no copy, and the core

@@ -435,6 +435,47 @@ fn batch_into_a_flat_buffer_writes_row_major_matrices() {
 }
 
 #[test]
+fn batch_matrices_equal_batch_into_and_name_the_first_bad_row() {
+    let chain = ur5().unwrap();
+    let mut rng = SceneRng::new(13);
+    for rows in [1usize, 3, 4, 9, PARALLEL_MIN_ROWS + 3] {
+        let flat: Vec<f64> = (0..rows).flat_map(|_| random_q(&mut rng, &chain)).collect();
+        let mut out = vec![0.0; 16 * rows];
+        chain.fk_batch_into(&flat, &FkOptions::default(), &mut out).unwrap();
+        let m = chain.fk_batch_matrices(&flat, &FkOptions::default()).unwrap();
+        assert_eq!(m.len(), 16 * rows);
+        assert!(
+            m.iter().zip(&out).all(|(a, b)| a.to_bits() == b.to_bits()),
+            "{rows} rows"
+        );
+    }
+    assert!(chain.fk_batch_matrices(&[], &FkOptions::default()).unwrap().is_empty());
+    assert!(matches!(
+        chain.fk_batch_matrices(&[0.1; 7], &FkOptions::default()),
+        Err(Error::BadShape { .. })
+    ));
+    let rows = PARALLEL_MIN_ROWS + 50;
+    let mut flat: Vec<f64> = (0..rows).flat_map(|_| random_q(&mut rng, &chain)).collect();
+    flat[6 * 4100 + 4] = f64::INFINITY;
+    flat[6 * 4101] = 1e3;
+    match chain.fk_batch_matrices(&flat, &FkOptions::default()) {
+        Err(Error::InRow { row: 4100, error, .. }) => {
+            assert!(matches!(*error, Error::NonFinite { index: 4, .. }), "{error}")
+        }
+        other => panic!("{other:?}"),
+    }
+    flat[6 * 4100 + 4] = 0.0;
+    assert!(matches!(
+        chain.fk_batch_matrices(&flat, &FkOptions::default()),
+        Err(Error::InRow { row: 4101, .. })
+    ));
+    assert_eq!(
+        chain.fk_batch_matrices(&flat, &FkOptions::unchecked()).unwrap().len(),
+        16 * rows
+    );
+}
+
+#[test]
 fn batch_into_names_the_first_bad_row_in_parallel_batches() {
     let chain = ur5().unwrap();
     let mut rng = SceneRng::new(11);
