@@ -1046,13 +1046,7 @@ impl SerialChain {
                 got: format!("{} values, not a multiple of {dof}", q_rows.len()),
             });
         }
-        for (row, q) in q_rows.chunks_exact(dof).enumerate() {
-            self.check_joints(q, options).map_err(|e| Error::InRow {
-                argument: "joints",
-                row,
-                error: Box::new(e),
-            })?;
-        }
+        self.check_rows(q_rows, options)?;
         let rows = q_rows.len() / dof;
         if rows >= PARALLEL_MIN_ROWS {
             Ok(q_rows
@@ -1064,15 +1058,10 @@ impl SerialChain {
         }
     }
 
-    /// [`SerialChain::fk_batch_with`] writing each pose as a row-major 4×4 homogeneous
-    /// matrix into `out` (16 values per configuration, a C-contiguous (M, 4, 4) array):
-    /// no intermediate `Vec<Pose>`, for callers that own the output buffer (numpy). On an
-    /// error (the same as `fk_batch_with`'s, naming the first bad row) the contents of
-    /// `out` are unspecified.
-    pub fn fk_batch_into(&self, q_rows: &[f64], options: &FkOptions, out: &mut [f64]) -> Result<()> {
+    /// The number of rows of a flat (M, dof) batch, or the shape error. (A 0-dof chain
+    /// takes only an empty slice: `is_multiple_of(0)` holds only for 0.)
+    fn batch_rows(&self, q_rows: &[f64]) -> Result<usize> {
         let dof = self.dof();
-        let rows = q_rows.len().checked_div(dof).unwrap_or(0);
-        // (`is_multiple_of(0)` holds only for 0: a 0-dof chain takes an empty slice.)
         if !q_rows.len().is_multiple_of(dof) {
             return Err(Error::BadShape {
                 argument: "joints".into(),
@@ -1080,6 +1069,29 @@ impl SerialChain {
                 got: format!("{} values", q_rows.len()),
             });
         }
+        Ok(q_rows.len().checked_div(dof).unwrap_or(0))
+    }
+
+    /// The error of the first row of a batch that fails [`SerialChain::check_joints`].
+    fn check_rows(&self, q_rows: &[f64], options: &FkOptions) -> Result<()> {
+        for (row, q) in q_rows.chunks_exact(self.dof().max(1)).enumerate() {
+            self.check_joints(q, options).map_err(|e| Error::InRow {
+                argument: "joints",
+                row,
+                error: Box::new(e),
+            })?;
+        }
+        Ok(())
+    }
+
+    /// [`SerialChain::fk_batch_with`] writing each pose as a row-major 4×4 homogeneous
+    /// matrix into `out` (16 values per configuration, a C-contiguous (M, 4, 4) array):
+    /// no intermediate `Vec<Pose>`, for callers that own the output buffer (numpy). On an
+    /// error (the same as `fk_batch_with`'s, naming the first bad row) the contents of
+    /// `out` are unspecified.
+    pub fn fk_batch_into(&self, q_rows: &[f64], options: &FkOptions, out: &mut [f64]) -> Result<()> {
+        let dof = self.dof();
+        let rows = self.batch_rows(q_rows)?;
         if out.len() != 16 * rows {
             return Err(Error::BadShape {
                 argument: "out".into(),
@@ -1103,13 +1115,7 @@ impl SerialChain {
             self.fk_rows_into(q_rows, out, check_limits)
         };
         if !all_ok {
-            for (row, q) in q_rows.chunks_exact(dof.max(1)).enumerate() {
-                self.check_joints(q, options).map_err(|e| Error::InRow {
-                    argument: "joints",
-                    row,
-                    error: Box::new(e),
-                })?;
-            }
+            self.check_rows(q_rows, options)?;
         }
         Ok(())
     }
@@ -1122,14 +1128,7 @@ impl SerialChain {
     /// row.
     pub fn fk_batch_matrices(&self, q_rows: &[f64], options: &FkOptions) -> Result<Vec<f64>> {
         let dof = self.dof();
-        let rows = q_rows.len().checked_div(dof).unwrap_or(0);
-        if !q_rows.len().is_multiple_of(dof) {
-            return Err(Error::BadShape {
-                argument: "joints".into(),
-                expected: format!("(M, {dof})"),
-                got: format!("{} values", q_rows.len()),
-            });
-        }
+        let rows = self.batch_rows(q_rows)?;
         if rows == 0 {
             return Ok(Vec::new());
         }
@@ -1141,13 +1140,7 @@ impl SerialChain {
             ok(q_rows)
         };
         if !all_ok {
-            for (row, q) in q_rows.chunks_exact(dof).enumerate() {
-                self.check_joints(q, options).map_err(|e| Error::InRow {
-                    argument: "joints",
-                    row,
-                    error: Box::new(e),
-                })?;
-            }
+            self.check_rows(q_rows, options)?;
         }
         let block = |q: &[f64]| -> [f64; 16 * BLOCK_ROWS] {
             let mut m = [0.0; 16 * BLOCK_ROWS];
