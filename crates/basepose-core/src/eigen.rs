@@ -148,28 +148,7 @@ where
     for k in 0..K {
         shifted[(k, k)] -= sigma;
     }
-    let solve = lu(shifted);
-    let mut settled = false;
-    for _ in 0..MAX_STEPS {
-        let mut y = solve(&x)?;
-        let norm = y.norm();
-        if !(norm > 0.0 && norm.is_finite()) {
-            return None;
-        }
-        y /= norm;
-        if y.dot(&x) < 0.0 {
-            y = -y;
-        }
-        let change = (y - x).amax();
-        x = y;
-        if change <= 4.0 * f64::EPSILON {
-            settled = true;
-            break;
-        }
-    }
-    if !settled {
-        return None;
-    }
+    let x = settle(x, lu(shifted))?;
     let ax = a * x;
     let rho = x.dot(&ax);
     if !((ax - x * rho).norm() <= 1e-12 * trace) {
@@ -204,9 +183,22 @@ pub(crate) fn smallest_eigenvector<const K: usize>(
         shifted[(k, k)] -= mu;
     }
     let ch = Cholesky::new(shifted)?;
-    let mut x = SVector::<f64, K>::repeat(1.0 / (K as f64).sqrt());
+    // Not settled to the last bits (`None`): still accurate to the convergence of the last
+    // step, but say so by falling back to the full decomposition.
+    settle(SVector::<f64, K>::repeat(1.0 / (K as f64).sqrt()), |v| {
+        Some(ch.solve(v))
+    })
+}
+
+/// Inverse iteration from `x` with `solve` (a factorisation of the shifted matrix), the
+/// iterate kept unit and its sign continuous, until it changes by at most 4 ulp; `None` when
+/// a solve fails or overflows, or it does not settle within [`MAX_STEPS`].
+fn settle<const K: usize>(
+    mut x: SVector<f64, K>,
+    solve: impl Fn(&SVector<f64, K>) -> Option<SVector<f64, K>>,
+) -> Option<SVector<f64, K>> {
     for _ in 0..MAX_STEPS {
-        let mut y = ch.solve(&x);
+        let mut y = solve(&x)?;
         let norm = y.norm();
         if !(norm > 0.0 && norm.is_finite()) {
             return None;
@@ -221,8 +213,6 @@ pub(crate) fn smallest_eigenvector<const K: usize>(
             return Some(x);
         }
     }
-    // Not settled to the last bits: still accurate to the convergence of the last step,
-    // but say so by falling back to the full decomposition.
     None
 }
 
