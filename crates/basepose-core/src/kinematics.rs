@@ -342,29 +342,16 @@ impl Fixed {
         }
     }
 
-    /// `acc · self`.
+    /// `acc · self` for one frame (the lane code with one lane, as [`Motion::apply`]).
     #[inline(always)]
     fn after(&self, acc: &Frame) -> Frame {
-        let t = acc.rotate(&self.frame.t);
-        let t = [t[0] + acc.t[0], t[1] + acc.t[1], t[2] + acc.t[2]];
-        if self.identity {
-            Frame { r: acc.r, t }
-        } else {
-            // A snapped permutation multiplies by exact 0 and ±1: the same result as
-            // reordering columns, without indexing the accumulator by a runtime value
-            // (which forces it out of registers).
-            Frame {
-                r: [
-                    acc.rotate(&self.frame.r[0]),
-                    acc.rotate(&self.frame.r[1]),
-                    acc.rotate(&self.frame.r[2]),
-                ],
-                t,
-            }
-        }
+        let (r, t) = self.after_lanes(&Frames::<1>::splat(&acc.r, &acc.t)).lane(0);
+        Frame { r, t }
     }
 
-    /// `acc · self` in every lane (the operations of [`Fixed::after`]).
+    /// `acc · self` in every lane. A snapped permutation multiplies by exact 0 and ±1:
+    /// the same result as reordering columns, without indexing the accumulator by a
+    /// runtime value (which forces it out of registers).
     #[inline(always)]
     fn after_lanes<const N: usize>(&self, acc: &Frames<N>) -> Frames<N> {
         let mut t = acc.rotate(&self.frame.t);
@@ -917,11 +904,17 @@ impl SerialChain {
         self.tip.after_lanes(&acc)
     }
 
+    /// `base_from_tip` of [`BLOCK_ROWS`] whole rows `q`, one lane each.
+    #[inline(always)]
+    fn block_frames(&self, q: &[f64]) -> Frames<BLOCK_ROWS> {
+        let dof = self.dof();
+        self.fk_lanes::<BLOCK_ROWS>(|i| std::array::from_fn(|l| q[l * dof + i]))
+    }
+
     /// [`BLOCK_ROWS`] rows `q` into their 4×4 matrices `out`.
     #[inline(always)]
     fn fk_block(&self, q: &[f64], out: &mut [f64]) {
-        let dof = self.dof();
-        let f = self.fk_lanes::<BLOCK_ROWS>(|i| std::array::from_fn(|l| q[l * dof + i]));
+        let f = self.block_frames(q);
         for (l, m) in out.chunks_exact_mut(16).enumerate() {
             write_matrix(m, f.lane(l));
         }
@@ -960,7 +953,7 @@ impl SerialChain {
         let mut out = Vec::with_capacity(q.len() / dof);
         let mut blocks = q.chunks_exact(BLOCK_ROWS * dof);
         for qb in &mut blocks {
-            let f = self.fk_lanes::<BLOCK_ROWS>(|i| std::array::from_fn(|l| qb[l * dof + i]));
+            let f = self.block_frames(qb);
             for l in 0..BLOCK_ROWS {
                 let (r, t) = f.lane(l);
                 out.push(Frame { r, t }.to_pose());

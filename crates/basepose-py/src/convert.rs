@@ -30,16 +30,10 @@ fn read_f64(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(Vec<usize>, Vec<f64
                 return Ok((a.shape().to_vec(), data));
             }
         }
+        // Fortran-ordered or strided: element by element, in row-major order.
         let ro = a.try_readonly().map_err(|e| invalid(name, e.to_string()))?;
-        let shape = ro.shape().to_vec();
-        // ndarray's as_slice is Some only in standard (C) order; numpy's would also
-        // accept Fortran order, whose memory is not row-major.
-        let view = ro.as_array();
-        let data = match view.as_slice() {
-            Some(s) => s.to_vec(),
-            None => view.iter().copied().collect(),
-        };
-        return Ok((shape, data));
+        let data = ro.as_array().iter().copied().collect();
+        return Ok((ro.shape().to_vec(), data));
     }
     let arr = as_f64(obj, name)?;
     let shape = arr.shape().to_vec();
