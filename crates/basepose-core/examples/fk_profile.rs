@@ -1,5 +1,7 @@
 //! Forward kinematics under a profiler: `cargo run --release --example fk_profile -- MODE`
-//! with MODE `single` (100,000 single calls) or `batch` (one batch of 100,000 rows), on the
+//! with MODE `single` (100,000 single calls), `batch` (one batch of 100,000 rows), `time`
+//! (per-row and whole-batch timings), `cold` (whole batches after a cache flush) or
+//! `after-loop` (whole batches right after a loop of single calls, as in compare.py), on the
 //! UR5-class example arm; run it under `valgrind --tool=callgrind` with
 //! `RAYON_NUM_THREADS=1` for instruction counts that do not depend on the machine's load.
 #![allow(clippy::expect_used, clippy::unwrap_used)]
@@ -71,6 +73,56 @@ fn main() {
                 })
                 .fold(f64::INFINITY, f64::min);
             println!("batch of {rows} into a fresh zeroed buffer: {fresh:.2} ms (best of 30)");
+        }
+        "cold" => {
+            // `fk_batch_matrices` (the Python path) with the caches flushed before each
+            // run, as after a long Python loop: median and best of 15, in ms.
+            let mut flush = vec![1.0f64; 8_000_000];
+            let mut times: Vec<f64> = (0..15)
+                .map(|_| {
+                    flush.iter_mut().for_each(|v| *v += 1.0);
+                    std::hint::black_box(&flush);
+                    let t = std::time::Instant::now();
+                    let m = chain
+                        .fk_batch_matrices(std::hint::black_box(&q), &FkOptions::default())
+                        .expect("in limits");
+                    let dt = t.elapsed().as_secs_f64() * 1e3;
+                    checksum += m[3];
+                    dt
+                })
+                .collect();
+            times.sort_by(f64::total_cmp);
+            println!(
+                "cold batch of {rows}: median {:.2} ms, best {:.2} ms ({} threads)",
+                times[7],
+                times[0],
+                rayon::current_num_threads()
+            );
+        }
+        "after-loop" => {
+            // The Python comparison's order: 100,000 single calls on this thread (~10 ms),
+            // then one whole batch; median and best of 15, in ms.
+            let mut times: Vec<f64> = (0..15)
+                .map(|_| {
+                    for row in q.chunks_exact(6) {
+                        checksum += chain.base_from_tip(row).expect("in limits").translation.x;
+                    }
+                    let t = std::time::Instant::now();
+                    let m = chain
+                        .fk_batch_matrices(std::hint::black_box(&q), &FkOptions::default())
+                        .expect("in limits");
+                    let dt = t.elapsed().as_secs_f64() * 1e3;
+                    checksum += m[3];
+                    dt
+                })
+                .collect();
+            times.sort_by(f64::total_cmp);
+            println!(
+                "batch of {rows} after a loop of single calls: median {:.2} ms, best {:.2} ms ({} threads)",
+                times[7],
+                times[0],
+                rayon::current_num_threads()
+            );
         }
         "single" => {
             for row in q.chunks_exact(6) {

@@ -332,6 +332,40 @@ fn lane_kernel_rows_equal_single_calls_for_every_motion_kind() {
     }
 }
 
+#[test]
+fn batch_kernels_agree_bit_for_bit_on_every_instruction_set() {
+    // The dispatched kernels (AVX2 where the CPU has it) against pulp's baseline, on every
+    // motion kind, the one-by-one remainder rows and the libm fallback lane. On a CPU
+    // without AVX2 both sides are the baseline and the test only checks the dispatch.
+    let best = pulp::Arch::new();
+    let general = SerialChain::from_urdf_str(GENERAL_URDF, "a", "e").unwrap();
+    let mut rng = SceneRng::new(21);
+    for chain in [general, ur5().unwrap(), youbot().unwrap()] {
+        let dof = chain.dof();
+        let rows = 4 * 5 + 3;
+        let mut flat: Vec<f64> = (0..rows).flat_map(|_| random_q(&mut rng, &chain)).collect();
+        let turning = chain
+            .joint_kinds()
+            .iter()
+            .rposition(|k| *k != JointKind::Prismatic)
+            .unwrap();
+        flat[dof * 6 + turning] = 3.0e6;
+        let opts = FkOptions::unchecked();
+        let a = chain.fk_batch_matrices_on(pulp::Arch::Scalar, &flat, &opts).unwrap();
+        let b = chain.fk_batch_matrices_on(best, &flat, &opts).unwrap();
+        assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "{best:?}");
+        let mut a = vec![0.0; 16 * rows];
+        let mut b = vec![0.0; 16 * rows];
+        assert!(chain.fk_rows_into(pulp::Arch::Scalar, &flat, &mut a, false));
+        assert!(chain.fk_rows_into(best, &flat, &mut b, false));
+        assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "{best:?}");
+        assert_eq!(
+            chain.fk_rows_poses(pulp::Arch::Scalar, &flat),
+            chain.fk_rows_poses(best, &flat)
+        );
+    }
+}
+
 /// Central differences of FK, angular part in the base frame.
 fn numeric_jacobian(chain: &SerialChain, q: &[f64]) -> Matrix6xX<f64> {
     let h = 1e-6;
