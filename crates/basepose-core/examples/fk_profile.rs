@@ -2,20 +2,34 @@
 //! with MODE `single` (100,000 single calls), `batch` (one batch of 100,000 rows), `time`
 //! (per-row and whole-batch timings), `cold` (whole batches after a cache flush) or
 //! `after-loop` (whole batches right after a loop of single calls, as in compare.py), on the
-//! UR5-class example arm; run it under `valgrind --tool=callgrind` with
+//! UR5-class example arm (`FK_CHAIN=youbot`: the youBot-class one); run it under `valgrind --tool=callgrind` with
 //! `RAYON_NUM_THREADS=1` for instruction counts that do not depend on the machine's load.
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 
-use basepose_core::kinematics::examples::ur5;
+use basepose_core::kinematics::examples::{ur5, youbot};
 use basepose_core::kinematics::FkOptions;
 use basepose_core::scene::SceneRng;
 
 fn main() {
     let mode = std::env::args().nth(1).unwrap_or_else(|| "batch".into());
-    let chain = ur5().expect("UR5 example parses");
+    // FK_CHAIN=youbot profiles the youBot-class arm instead.
+    let chain = match std::env::var("FK_CHAIN").as_deref() {
+        Ok("youbot") => youbot(),
+        _ => ur5(),
+    }
+    .expect("example arm parses");
+    let dof = chain.dof();
     let rows = 100_000;
     let mut rng = SceneRng::new(1);
-    let q: Vec<f64> = (0..rows * 6).map(|_| rng.range(-3.0, 3.0)).collect();
+    let limits: Vec<(f64, f64)> = chain
+        .lower()
+        .iter()
+        .zip(chain.upper())
+        .map(|(&lo, &hi)| (lo.max(-3.0), hi.min(3.0)))
+        .collect();
+    let q: Vec<f64> = (0..rows)
+        .flat_map(|_| limits.iter().map(|&(lo, hi)| rng.range(lo, hi)).collect::<Vec<_>>())
+        .collect();
     let mut out = vec![0.0; 16 * rows];
     let mut checksum = 0.0;
     match mode.as_str() {
@@ -32,9 +46,9 @@ fn main() {
                     })
                     .fold(f64::INFINITY, f64::min)
             };
-            let (qb, ob) = (&q[..6 * block], &mut out[..16 * block]);
+            let (qb, ob) = (&q[..dof * block], &mut out[..16 * block]);
             let single = best(&mut || {
-                for row in qb.chunks_exact(6) {
+                for row in qb.chunks_exact(dof) {
                     checksum += chain
                         .base_from_tip(std::hint::black_box(row))
                         .expect("in limits")
@@ -104,7 +118,7 @@ fn main() {
             // then one whole batch; median and best of 15, in ms.
             let mut times: Vec<f64> = (0..15)
                 .map(|_| {
-                    for row in q.chunks_exact(6) {
+                    for row in q.chunks_exact(dof) {
                         checksum += chain.base_from_tip(row).expect("in limits").translation.x;
                     }
                     let t = std::time::Instant::now();
@@ -125,7 +139,7 @@ fn main() {
             );
         }
         "single" => {
-            for row in q.chunks_exact(6) {
+            for row in q.chunks_exact(dof) {
                 checksum += chain.base_from_tip(row).expect("in limits").translation.x;
             }
         }

@@ -421,12 +421,18 @@ impl Motion {
         )
     }
 
-    /// `(sin, cos)` of the signed angle of an axis-aligned revolute joint in each lane
-    /// (unused by the other motions).
+    /// `(sin, cos)` of the angle `sign · q + offset` of an axis-aligned revolute joint in
+    /// each lane (`offset` is the angle of a folded fixed rotation, [`fold_about_axis`],
+    /// or 0); unused by the other motions.
     #[inline(always)]
-    fn sincos<const N: usize>(&self, q: &[f64; N]) -> ([f64; N], [f64; N]) {
+    fn sincos<const N: usize>(&self, q: &[f64; N], offset: f64) -> ([f64; N], [f64; N]) {
         match *self {
-            Motion::RotX(sign) | Motion::RotY(sign) | Motion::RotZ(sign) => lanes::sincos(q.map(|v| sign * v)),
+            // No addition for an unfolded joint: it lengthens the single call's critical
+            // path, and the branch goes the same way in every call on a chain.
+            Motion::RotX(sign) | Motion::RotY(sign) | Motion::RotZ(sign) if offset == 0.0 => {
+                lanes::sincos(q.map(|v| sign * v))
+            }
+            Motion::RotX(sign) | Motion::RotY(sign) | Motion::RotZ(sign) => lanes::sincos(q.map(|v| sign * v + offset)),
             _ => ([0.0; N], [1.0; N]),
         }
     }
@@ -472,12 +478,13 @@ impl Motion {
         }
     }
 
-    /// `frame ← frame · M(q)` for one frame (the lane code with one lane, so that link
-    /// frames and the Jacobian see the bits of `base_from_tip`).
-    fn apply(&self, f: &mut Frame, q: f64) {
+    /// `frame ← frame · M(q)` for one frame, `offset` as in [`Motion::sincos`] (the lane
+    /// code with one lane, so that link frames and the Jacobian see the bits of
+    /// `base_from_tip`).
+    fn apply(&self, f: &mut Frame, q: f64, offset: f64) {
         let mut one = Frames::<1>::splat(&f.r, &f.t);
         let q = [q];
-        self.apply_lanes(&mut one, &q, &self.sincos(&q));
+        self.apply_lanes(&mut one, &q, &self.sincos(&q, offset));
         (f.r, f.t) = one.lane(0);
     }
 }
@@ -490,11 +497,38 @@ enum Step {
     Link(usize),
 }
 
-/// A moving joint of the hot path: the fixed transform before it, then its motion.
+/// A moving joint of the hot path: the fixed transform before it, then its motion, whose
+/// angle starts at `offset` (a fixed rotation about the joint's own axis folded in,
+/// [`fold_about_axis`]; 0 otherwise).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct HotJoint {
     before: Fixed,
     motion: Motion,
+    offset: f64,
+}
+
+/// Splits a fixed transform that comes right before an axis-aligned revolute joint into
+/// its translation and an angle, when its rotation is about that joint's axis:
+/// `T · R_a(θ₀) · R_a(s·q) = T · R_a(s·q + θ₀)`. URDFs of youBot-style arms put each
+/// joint's zero offset in the rpy of its origin; folded, the hot path skips a 3×3 product
+/// per joint and adds θ₀ to the angle instead. Anything else is returned whole, angle 0.
+fn fold_about_axis(p: &Pose, motion: &Motion) -> (Pose, f64) {
+    let k = match motion {
+        Motion::RotX(_) => 0,
+        Motion::RotY(_) => 1,
+        Motion::RotZ(_) => 2,
+        _ => return (*p, 0.0),
+    };
+    // (k, i, j) in cyclic order: R_k(θ) has cos θ at (i, i) and sin θ at (j, i).
+    let (i, j) = ((k + 1) % 3, (k + 2) % 3);
+    let m = &p.rotation;
+    let off_axis = [m[(k, i)], m[(k, j)], m[(i, k)], m[(j, k)]];
+    let about_axis =
+        (m[(k, k)] - 1.0).abs() <= AXIS_ALIGNED_TOL && off_axis.iter().all(|v| v.abs() <= AXIS_ALIGNED_TOL);
+    if !about_axis {
+        return (*p, 0.0);
+    }
+    (Pose::from_translation(p.translation), m[(j, i)].atan2(m[(i, i)]))
 }
 
 /// A serial chain from a base link to a tip link.
@@ -765,17 +799,22 @@ impl SerialChain {
         self.hot.push(HotJoint {
             before: Fixed::IDENTITY,
             motion: Motion::new(kind, axis),
+            offset: 0.0,
         });
     }
 
-    /// Pre-composes the fixed transforms between moving joints into the hot path.
+    /// Pre-composes the fixed transforms between moving joints into the hot path, folding
+    /// rotations about a joint's own axis into its angle ([`fold_about_axis`]).
     fn finish(&mut self) {
         let mut pending = Pose::identity();
         for step in &self.steps {
             match step {
                 Step::Fixed(p) => pending = pending * *p,
                 Step::Joint(i) => {
-                    self.hot[*i].before = Fixed::from_pose(&pending);
+                    let hot = &mut self.hot[*i];
+                    let (before, offset) = fold_about_axis(&pending, &hot.motion);
+                    hot.before = Fixed::from_pose(&before);
+                    hot.offset = offset;
                     pending = Pose::identity();
                 }
                 Step::Link(_) => {}
@@ -886,7 +925,7 @@ impl SerialChain {
             let mut sc = [([0.0; N], [1.0; N]); PRE];
             for (i, ((qi, sci), h)) in qs.iter_mut().zip(&mut sc).zip(&self.hot).enumerate() {
                 *qi = q(i);
-                *sci = h.motion.sincos(qi);
+                *sci = h.motion.sincos(qi, h.offset);
             }
             first.motion.apply_lanes(&mut acc, &qs[0], &sc[0]);
             for ((h, qi), sci) in rest.iter().zip(&qs[1..]).zip(&sc[1..]) {
@@ -895,11 +934,13 @@ impl SerialChain {
             }
         } else {
             let q0 = q(0);
-            first.motion.apply_lanes(&mut acc, &q0, &first.motion.sincos(&q0));
+            first
+                .motion
+                .apply_lanes(&mut acc, &q0, &first.motion.sincos(&q0, first.offset));
             for (i, h) in rest.iter().enumerate() {
                 acc = h.before.after_lanes(&acc);
                 let qi = q(i + 1);
-                h.motion.apply_lanes(&mut acc, &qi, &h.motion.sincos(&qi));
+                h.motion.apply_lanes(&mut acc, &qi, &h.motion.sincos(&qi, h.offset));
             }
         }
         self.tip.after_lanes(&acc)
@@ -1025,7 +1066,7 @@ impl SerialChain {
         for step in &self.steps {
             match step {
                 Step::Fixed(p) => acc = acc.mul(&Frame::from_pose(p)),
-                Step::Joint(i) => self.hot[*i].motion.apply(&mut acc, q[*i]),
+                Step::Joint(i) => self.hot[*i].motion.apply(&mut acc, q[*i], 0.0),
                 Step::Link(_) => out.push(acc.to_pose()),
             }
         }
@@ -1242,7 +1283,7 @@ impl SerialChain {
             // The motion leaves its axis (through the joint-frame origin) fixed.
             let z = Vector3::from(acc.rotate(&h.motion.axis()));
             axes.push((z, Vector3::from(acc.t)));
-            h.motion.apply(&mut acc, qi);
+            h.motion.apply(&mut acc, qi, h.offset);
         }
         let p_tip = Vector3::from(self.tip.after(&acc).t);
         let mut j = Matrix6xX::zeros(self.dof());

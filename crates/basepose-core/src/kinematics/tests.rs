@@ -333,6 +333,43 @@ fn lane_kernel_rows_equal_single_calls_for_every_motion_kind() {
 }
 
 #[test]
+fn fixed_rotations_about_the_joint_axis_fold_into_its_angle() {
+    // Every youBot origin turns about its joint's own axis (the joint zero offsets); the
+    // UR5's twists turn about x before z joints, so nothing of it folds.
+    let youbot = youbot().unwrap();
+    assert!(youbot.hot.iter().all(|h| h.offset != 0.0 && h.before.identity));
+    assert!(ur5().unwrap().hot.iter().all(|h| h.offset == 0.0));
+    let t = Vector3::new(0.1, -0.2, 0.3);
+    let rotations = [crate::rotation::rot_x, crate::rotation::rot_y, crate::rotation::rot_z];
+    for (k, rot) in rotations.iter().enumerate() {
+        for sign in [1.0, -1.0] {
+            let mut axis = Vector3::zeros();
+            axis[k] = sign;
+            let motion = Motion::new(JointKind::Revolute, Unit::new_normalize(axis));
+            let (before, offset) = fold_about_axis(&Pose::new(rot(0.7), t), &motion);
+            assert_eq!(before, Pose::from_translation(t));
+            assert!((offset - 0.7).abs() < 1e-15, "axis {k}: {offset}");
+            // About another axis, or for a prismatic joint: kept whole.
+            let other = Pose::new(rotations[(k + 1) % 3](0.7), t);
+            assert_eq!(fold_about_axis(&other, &motion), (other, 0.0));
+            let slide = Motion::new(JointKind::Prismatic, Unit::new_normalize(axis));
+            assert_eq!(fold_about_axis(&Pose::new(rot(0.7), t), &slide).1, 0.0);
+        }
+    }
+    // The folded hot path against the unfolded product of the link steps, and the
+    // Jacobian (which runs the folded joints one by one) against central differences.
+    let mut rng = SceneRng::new(31);
+    for _ in 0..200 {
+        let q = random_q(&mut rng, &youbot);
+        let frames = youbot.link_frames(&q).unwrap();
+        assert_pose_eq(&youbot.base_from_tip(&q).unwrap(), frames.last().unwrap(), 1e-15);
+    }
+    let q = random_q(&mut rng, &youbot);
+    let numeric = numeric_jacobian(&youbot, &q);
+    assert_relative_eq!(youbot.jacobian(&q).unwrap(), numeric, epsilon = 1e-8);
+}
+
+#[test]
 fn batch_kernels_agree_bit_for_bit_on_every_instruction_set() {
     // The dispatched kernels (AVX2 where the CPU has it) against pulp's baseline, on every
     // motion kind, the one-by-one remainder rows and the libm fallback lane. On a CPU
