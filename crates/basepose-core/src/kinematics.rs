@@ -15,9 +15,12 @@
 //! joint motion itself; for an axis along ±x, ±y or ±z the motion is one `sincos` (a
 //! polynomial with one argument reduction for both, below one ulp; `lanes.rs`) and a mix
 //! of two rotation columns (12 multiplies). The sincos of all joints are computed before
-//! the product: they do not depend on it, so the processor overlaps them. Batches run the
-//! same code over four configurations at once, in SIMD registers, and give each row the
-//! bits of the single call.
+//! the product: they do not depend on it, so the processor overlaps them. A rotation of
+//! `F_i` about the axis of the revolute joint after it (a URDF origin whose rpy carries the
+//! joint's zero offset, as on the youBot) is folded into that joint's angle instead of
+//! multiplied. Batches run the same code over four configurations at once, in SIMD
+//! registers (AVX2 where the CPU has it, chosen at run time), and give each row the bits
+//! of the single call.
 //!
 //! Example robots: [`examples`] (UR5-class and youBot-class arms, URDF files in
 //! `crates/basepose-core/data/robots/`).
