@@ -88,51 +88,31 @@ fn main() {
                 .fold(f64::INFINITY, f64::min);
             println!("batch of {rows} into a fresh zeroed buffer: {fresh:.2} ms (best of 30)");
         }
-        "cold" => {
-            // `fk_batch_matrices` (the Python path) with the caches flushed before each
-            // run, as after a long Python loop: median and best of 15, in ms.
+        "cold" | "after-loop" => {
+            // `fk_batch_matrices` (the Python path) after the caches are flushed, or right
+            // after 100,000 single calls on this thread as in compare.py's interleaved
+            // timing: median and best of 15, in ms.
             let mut flush = vec![1.0f64; 8_000_000];
-            let mut times: Vec<f64> = (0..15)
-                .map(|_| {
+            let mut times = Vec::with_capacity(15);
+            for _ in 0..15 {
+                if mode == "cold" {
                     flush.iter_mut().for_each(|v| *v += 1.0);
                     std::hint::black_box(&flush);
-                    let t = std::time::Instant::now();
-                    let m = chain
-                        .fk_batch_matrices(std::hint::black_box(&q), &FkOptions::default())
-                        .expect("in limits");
-                    let dt = t.elapsed().as_secs_f64() * 1e3;
-                    checksum += m[3];
-                    dt
-                })
-                .collect();
-            times.sort_by(f64::total_cmp);
-            println!(
-                "cold batch of {rows}: median {:.2} ms, best {:.2} ms ({} threads)",
-                times[7],
-                times[0],
-                rayon::current_num_threads()
-            );
-        }
-        "after-loop" => {
-            // The Python comparison's order: 100,000 single calls on this thread (~10 ms),
-            // then one whole batch; median and best of 15, in ms.
-            let mut times: Vec<f64> = (0..15)
-                .map(|_| {
+                } else {
                     for row in q.chunks_exact(dof) {
                         checksum += chain.base_from_tip(row).expect("in limits").translation.x;
                     }
-                    let t = std::time::Instant::now();
-                    let m = chain
-                        .fk_batch_matrices(std::hint::black_box(&q), &FkOptions::default())
-                        .expect("in limits");
-                    let dt = t.elapsed().as_secs_f64() * 1e3;
-                    checksum += m[3];
-                    dt
-                })
-                .collect();
+                }
+                let t = std::time::Instant::now();
+                let m = chain
+                    .fk_batch_matrices(std::hint::black_box(&q), &FkOptions::default())
+                    .expect("in limits");
+                times.push(t.elapsed().as_secs_f64() * 1e3);
+                checksum += m[3];
+            }
             times.sort_by(f64::total_cmp);
             println!(
-                "batch of {rows} after a loop of single calls: median {:.2} ms, best {:.2} ms ({} threads)",
+                "{mode}: batch of {rows}: median {:.2} ms, best {:.2} ms ({} threads)",
                 times[7],
                 times[0],
                 rayon::current_num_threads()
