@@ -757,12 +757,15 @@ def versions() -> list[tuple[str, str]]:
         except Exception:
             return "?"
 
-    cpu = "?"
+    cpu, simd = "?", "?"
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
+            if line.startswith("model name") and cpu == "?":
                 cpu = line.split(":", 1)[1].strip()
-                break
+            if line.startswith("flags") and simd == "?":
+                # The FK batch kernel runs AVX2 code when the CPU has it (pulp dispatch).
+                flags = line.split(":", 1)[1].split()
+                simd = "AVX2 + FMA" if {"avx2", "fma"} <= set(flags) else "no AVX2 (baseline SIMD)"
     except OSError:
         pass
     try:
@@ -779,7 +782,7 @@ def versions() -> list[tuple[str, str]]:
         ("basepose", bp.__version__),
         ("rustc", cmd(["rustc", "--version"])),
         ("git commit", cmd(["git", "rev-parse", "--short", "HEAD"])),
-        ("machine", f"{cmd(['nproc'])} cores (nproc), {cpu}, {platform.system()} {platform.machine()}; {load}"),
+        ("machine", f"{cmd(['nproc'])} cores (nproc), {cpu} ({simd}), {platform.system()} {platform.machine()}; {load}"),
     ]
 
 
