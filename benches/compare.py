@@ -125,16 +125,21 @@ def time_per_call(run_all, n_calls: int, repeat: int = 7, min_seconds: float = 0
 
 
 def time_interleaved(runs: dict, n_calls: int, repeat: int = 7, min_seconds: float = 0.15) -> dict:
-    """Median seconds per call of several methods, their repeats interleaved (A B C A B C
-    ...) so that a change of load on the shared machine hits every method alike and the
-    ratios stay fair. `runs`: name -> function making `n_calls` calls."""
+    """Median seconds per call of several methods, their repeats interleaved so that a
+    change of load on the shared machine hits every method alike and the ratios stay fair.
+    The order turns by one method each round (A B C, B C A, C A B, ...): on this VM a run
+    that starts right after a long busy loop is measurably slower (fk_profile's
+    `after-loop` mode against `cold`), so a fixed order would always charge that to the
+    same method. `runs`: name -> function making `n_calls` calls."""
     passes = {}
     for name, run_all in runs.items():
         first = timeit.timeit(run_all, number=1)
         passes[name] = max(1, int(min_seconds / max(first, 1e-9)))
     samples = {name: [] for name in runs}
-    for _ in range(repeat):
-        for name, run_all in runs.items():
+    names = list(runs)
+    for r in range(repeat):
+        for name in names[r % len(names):] + names[: r % len(names)]:
+            run_all = runs[name]
             samples[name].append(timeit.timeit(run_all, number=passes[name]) / (passes[name] * n_calls))
     return {name: median(v) for name, v in samples.items()}
 

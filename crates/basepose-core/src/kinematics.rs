@@ -1006,30 +1006,6 @@ impl SerialChain {
         ok
     }
 
-    /// `base_from_tip` of rows `q` (whole rows of `dof` values), blocks of
-    /// [`BLOCK_ROWS`] through the lane kernel, the rest one by one, on the instruction set
-    /// `arch` ([`RowsPoses`]).
-    fn fk_rows_poses(&self, arch: pulp::Arch, q: &[f64]) -> Vec<Pose> {
-        arch.dispatch(RowsPoses { chain: self, q })
-    }
-
-    /// [`SerialChain::fk_rows_poses`] in whatever instruction set its caller was compiled for.
-    #[inline(always)]
-    fn fk_rows_poses_inline(&self, q: &[f64]) -> Vec<Pose> {
-        let dof = self.dof().max(1);
-        let mut out = Vec::with_capacity(q.len() / dof);
-        let mut blocks = q.chunks_exact(BLOCK_ROWS * dof);
-        for qb in &mut blocks {
-            let f = self.block_frames(qb);
-            for l in 0..BLOCK_ROWS {
-                let (r, t) = f.lane(l);
-                out.push(Frame { r, t }.to_pose());
-            }
-        }
-        out.extend(blocks.remainder().chunks_exact(dof).map(|row| self.fk_raw(row)));
-        out
-    }
-
     /// Whether a row passes [`SerialChain::check_joints`] (its length is assumed): one
     /// branch-free pass, so that the batch checks cost little and run inside the parallel
     /// loop; the error itself is built by `check_joints` for the first failing row.
@@ -1107,16 +1083,53 @@ impl SerialChain {
             });
         }
         self.check_rows(q_rows, options)?;
-        let rows = q_rows.len() / dof;
-        let arch = pulp::Arch::new();
-        if rows >= PARALLEL_MIN_ROWS {
-            Ok(q_rows
-                .par_chunks(dof * CHUNK_ROWS)
-                .flat_map_iter(|q| self.fk_rows_poses(arch, q))
-                .collect())
-        } else {
-            Ok(self.fk_rows_poses(arch, q_rows))
+        Ok(self.fk_poses_on(pulp::Arch::new(), q_rows))
+    }
+
+    /// `base_from_tip` of whole rows `q_rows` (a nonzero `dof` assumed) on the instruction
+    /// set `arch`, [`PoseBlock`] by block.
+    fn fk_poses_on(&self, arch: pulp::Arch, q_rows: &[f64]) -> Vec<Pose> {
+        let rows = q_rows.len() / self.dof().max(1);
+        self.map_blocks(q_rows, rows, |q| arch.dispatch(PoseBlock { chain: self, q }))
+    }
+
+    /// The per-row results of `block` over the `rows` whole rows `q_rows`, [`BLOCK_ROWS`]
+    /// rows per call and in parallel for large batches, written once into the output (no
+    /// zero-filled buffer first, which saves a pass over 12.8 MB of matrices for 100,000
+    /// rows). The last rows fill a block with copies of the last one (lanes are
+    /// independent, so the real rows keep their bits), and the copies are cut off.
+    fn map_blocks<T: Send>(
+        &self,
+        q_rows: &[f64],
+        rows: usize,
+        block: impl Fn(&[f64]) -> [T; BLOCK_ROWS] + Sync + Send,
+    ) -> Vec<T> {
+        let dof = self.dof();
+        if rows == 0 || dof == 0 {
+            return Vec::new();
         }
+        let full = rows / BLOCK_ROWS;
+        let mut blocks = Vec::with_capacity(full + 1);
+        let (whole, rest) = q_rows.split_at(full * BLOCK_ROWS * dof);
+        if rows >= PARALLEL_MIN_ROWS {
+            whole
+                .par_chunks_exact(BLOCK_ROWS * dof)
+                .with_min_len(CHUNK_ROWS / BLOCK_ROWS)
+                .map(&block)
+                .collect_into_vec(&mut blocks);
+        } else {
+            blocks.extend(whole.chunks_exact(BLOCK_ROWS * dof).map(&block));
+        }
+        if !rest.is_empty() {
+            let mut padded = rest.to_vec();
+            while padded.len() < BLOCK_ROWS * dof {
+                padded.extend_from_within(rest.len() - dof..rest.len());
+            }
+            blocks.push(block(&padded));
+        }
+        let mut flat = blocks.into_flattened();
+        flat.truncate(rows);
+        flat
     }
 
     /// The number of rows of a flat (M, dof) batch, or the shape error. (A 0-dof chain
@@ -1195,7 +1208,6 @@ impl SerialChain {
     /// [`SerialChain::fk_batch_matrices`] on the instruction set `arch` (tests compare
     /// the baseline with the best one).
     fn fk_batch_matrices_on(&self, arch: pulp::Arch, q_rows: &[f64], options: &FkOptions) -> Result<Vec<f64>> {
-        let dof = self.dof();
         let rows = self.batch_rows(q_rows)?;
         if rows == 0 {
             return Ok(Vec::new());
@@ -1204,8 +1216,8 @@ impl SerialChain {
         // input); the error of the first bad row is built afterwards.
         let check_limits = options.check_limits;
         let bad = AtomicBool::new(false);
-        let block = |q: &[f64]| {
-            let (m, ok) = arch.dispatch(Block {
+        let matrices = self.map_blocks(q_rows, rows, |q| {
+            let (m, ok) = arch.dispatch(MatrixBlock {
                 chain: self,
                 q,
                 check_limits,
@@ -1214,34 +1226,11 @@ impl SerialChain {
                 bad.store(true, Ordering::Relaxed);
             }
             m
-        };
-        let full = rows / BLOCK_ROWS;
-        let mut blocks = Vec::with_capacity(full + 1);
-        let (whole, rest) = q_rows.split_at(full * BLOCK_ROWS * dof);
-        if rows >= PARALLEL_MIN_ROWS {
-            whole
-                .par_chunks_exact(BLOCK_ROWS * dof)
-                .with_min_len(CHUNK_ROWS / BLOCK_ROWS)
-                .map(block)
-                .collect_into_vec(&mut blocks);
-        } else {
-            blocks.extend(whole.chunks_exact(BLOCK_ROWS * dof).map(block));
-        }
-        if !rest.is_empty() {
-            // The last rows fill a block with copies of the last one (lanes are independent,
-            // so the real rows keep their bits); the copies are cut off below.
-            let mut padded = rest.to_vec();
-            while padded.len() < BLOCK_ROWS * dof {
-                padded.extend_from_within(rest.len() - dof..rest.len());
-            }
-            blocks.push(block(&padded));
-        }
+        });
         if bad.load(Ordering::Relaxed) {
             self.check_rows(q_rows, options)?;
         }
-        let mut flat = blocks.into_flattened();
-        flat.truncate(16 * rows);
-        Ok(flat)
+        Ok(matrices.into_flattened())
     }
 
     /// `base_from_tip` for a list of joint vectors (each of length `dof`), limits checked.
@@ -1328,37 +1317,41 @@ impl pulp::WithSimd for RowsInto<'_> {
     }
 }
 
-/// [`SerialChain::fk_rows_poses`] as a dispatched op.
-struct RowsPoses<'a> {
-    chain: &'a SerialChain,
-    q: &'a [f64],
-}
-
-impl pulp::WithSimd for RowsPoses<'_> {
-    type Output = Vec<Pose>;
-
-    #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Vec<Pose> {
-        self.chain.fk_rows_poses_inline(self.q)
-    }
-}
-
 /// One block of [`BLOCK_ROWS`] rows of [`SerialChain::fk_batch_matrices`] as a dispatched
-/// op: the matrices and whether every row passes the checks.
-struct Block<'a> {
+/// op: the row-major 4×4 matrices and whether every row passes the checks.
+struct MatrixBlock<'a> {
     chain: &'a SerialChain,
     q: &'a [f64],
     check_limits: bool,
 }
 
-impl pulp::WithSimd for Block<'_> {
-    type Output = ([f64; 16 * BLOCK_ROWS], bool);
+impl pulp::WithSimd for MatrixBlock<'_> {
+    type Output = ([[f64; 16]; BLOCK_ROWS], bool);
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _simd: S) -> Self::Output {
-        let mut m = [0.0; 16 * BLOCK_ROWS];
-        let ok = self.chain.fk_block(self.q, &mut m, self.check_limits);
+        let mut m = [[0.0; 16]; BLOCK_ROWS];
+        let ok = self.chain.fk_block(self.q, m.as_flattened_mut(), self.check_limits);
         (m, ok)
+    }
+}
+
+/// One block of [`BLOCK_ROWS`] rows of [`SerialChain::fk_batch_with`] as a dispatched op.
+struct PoseBlock<'a> {
+    chain: &'a SerialChain,
+    q: &'a [f64],
+}
+
+impl pulp::WithSimd for PoseBlock<'_> {
+    type Output = [Pose; BLOCK_ROWS];
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Self::Output {
+        let f = self.chain.block_frames(self.q);
+        std::array::from_fn(|l| {
+            let (r, t) = f.lane(l);
+            Frame { r, t }.to_pose()
+        })
     }
 }
 

@@ -397,8 +397,8 @@ fn batch_kernels_agree_bit_for_bit_on_every_instruction_set() {
         assert!(chain.fk_rows_into(best, &flat, &mut b, false));
         assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "{best:?}");
         assert_eq!(
-            chain.fk_rows_poses(pulp::Arch::Scalar, &flat),
-            chain.fk_rows_poses(best, &flat)
+            chain.fk_poses_on(pulp::Arch::Scalar, &flat),
+            chain.fk_poses_on(best, &flat)
         );
     }
 }
