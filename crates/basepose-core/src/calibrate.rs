@@ -42,7 +42,9 @@ use crate::camera::{project_with_full_jacobian, Distortion, Intrinsics, Sensor};
 use crate::error::{Error, Result};
 use crate::lines::{validate_correspondences, LineOptions};
 use crate::pose::Pose;
-use crate::refine::{estimate_camera, DistortionMode, EstimateOptions, LmOptions, LmReport, StartKind, StopReason};
+use crate::refine::{
+    estimate_camera, Damping, DistortionMode, EstimateOptions, LmOptions, LmReport, StartKind, StopReason,
+};
 use crate::rotation::exp_so3;
 
 /// Number of shared parameters: f, S, k1, k2, p1, p2, k3.
@@ -56,8 +58,6 @@ const SHARED_COLUMNS: [usize; SHARED_PARAMETERS] = [0, 1, 8, 9, 10, 11, 12];
 
 /// Variance inflation (Jacobi-scaled) above which a shared direction is unobservable.
 const UNOBSERVABLE_VIF: f64 = 1e10;
-/// Damping above which LM gives up looking for a decrease.
-const MAX_DAMPING: f64 = 1e16;
 
 /// One image of a known target: its points in {R} and their measured pixels.
 #[derive(Debug, Clone, PartialEq)]
@@ -361,8 +361,7 @@ fn levenberg_marquardt(prob: &Problem, x0: State, solver: NormalSolver) -> Resul
     };
     let mut x = x0;
     let initial_cost = n.cost;
-    let mut lambda = opts.initial_damping;
-    let mut nu = 2.0;
+    let mut damping = Damping::new(opts.initial_damping);
     let mut stop = StopReason::MaxIterations;
     let mut iterations = 0;
     let zero_cost = 1e-30 * prob.points() as f64;
@@ -395,14 +394,13 @@ fn levenberg_marquardt(prob: &Problem, x0: State, solver: NormalSolver) -> Resul
         iterations += 1;
         let floor = 1e-12 * dmax.max(f64::MIN_POSITIVE);
         loop {
+            let lambda = damping.lambda;
             let solved = match solver {
                 NormalSolver::Schur => solve_schur(&n, lambda, floor, &est),
                 NormalSolver::Dense => solve_dense(&n, lambda, floor, &est),
             };
             let Some((dc, dx)) = solved else {
-                lambda *= nu;
-                nu *= 2.0;
-                if lambda > MAX_DAMPING {
+                if !damping.reject() {
                     stop = StopReason::NoFurtherDecrease;
                     break 'outer;
                 }
@@ -437,8 +435,7 @@ fn levenberg_marquardt(prob: &Problem, x0: State, solver: NormalSolver) -> Resul
                     let old = n.cost;
                     x = c;
                     n = n2;
-                    lambda *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
-                    nu = 2.0;
+                    damping.accept(rho);
                     if small {
                         stop = StopReason::StepConverged;
                         break 'outer;
@@ -454,9 +451,7 @@ fn levenberg_marquardt(prob: &Problem, x0: State, solver: NormalSolver) -> Resul
                         stop = StopReason::StepConverged;
                         break 'outer;
                     }
-                    lambda *= nu;
-                    nu *= 2.0;
-                    if lambda > MAX_DAMPING {
+                    if !damping.reject() {
                         stop = StopReason::NoFurtherDecrease;
                         break 'outer;
                     }

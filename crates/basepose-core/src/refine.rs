@@ -98,6 +98,39 @@ const EIGEN_FLOOR: f64 = 1e-14;
 /// Damping above which LM gives up looking for a decrease.
 const MAX_DAMPING: f64 = 1e16;
 
+/// The Levenberg-Marquardt damping schedule of Nielsen (1999), shared by the fixed-size
+/// solver here and the multi-view one in `calibrate`: after an accepted step with gain
+/// ratio ρ, `λ ← λ · max(1 − (2ρ − 1)³, 1/3)` and `ν ← 2`; after a rejected one (or a
+/// failed factorisation), `λ ← λ · ν` and `ν ← 2ν`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Damping {
+    /// The current λ.
+    pub(crate) lambda: f64,
+    nu: f64,
+}
+
+impl Damping {
+    pub(crate) fn new(initial: f64) -> Self {
+        Self {
+            lambda: initial,
+            nu: 2.0,
+        }
+    }
+
+    /// After an accepted step with gain ratio `rho`.
+    pub(crate) fn accept(&mut self, rho: f64) {
+        self.lambda *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
+        self.nu = 2.0;
+    }
+
+    /// After a rejected step; false once λ passes [`MAX_DAMPING`] (no decrease to find).
+    pub(crate) fn reject(&mut self) -> bool {
+        self.lambda *= self.nu;
+        self.nu *= 2.0;
+        self.lambda <= MAX_DAMPING
+    }
+}
+
 /// The loss applied to each point's squared reprojection distance `s = ‖r‖²` (px²).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum RobustLoss {
@@ -958,8 +991,7 @@ pub(crate) fn lm_minimise<const P: usize, M: LeastSquares<P>>(
     };
     let mut x = x0;
     let initial_cost = cost;
-    let mut lambda = opts.initial_damping;
-    let mut nu = 2.0;
+    let mut damping = Damping::new(opts.initial_damping);
     let mut stop = StopReason::MaxIterations;
     let mut iterations = 0;
     let zero_cost = model.zero_cost();
@@ -1002,12 +1034,10 @@ pub(crate) fn lm_minimise<const P: usize, M: LeastSquares<P>>(
             let mut m = a;
             for k in 0..P {
                 diag[k] = a[(k, k)].max(floor);
-                m[(k, k)] += lambda * diag[k];
+                m[(k, k)] += damping.lambda * diag[k];
             }
             let Some(ch) = Cholesky::new(m) else {
-                lambda *= nu;
-                nu *= 2.0;
-                if lambda > MAX_DAMPING {
+                if !damping.reject() {
                     stop = StopReason::NoFurtherDecrease;
                     break 'outer;
                 }
@@ -1033,7 +1063,7 @@ pub(crate) fn lm_minimise<const P: usize, M: LeastSquares<P>>(
                     None => model.linearise(&c).filter(|l| l.2 < cost),
                 };
                 if done.is_some() || lin.is_some() {
-                    let predicted = 0.5 * (lambda * delta.component_mul(&diag).dot(&delta) - delta.dot(&g));
+                    let predicted = 0.5 * (damping.lambda * delta.component_mul(&diag).dot(&delta) - delta.dot(&g));
                     let rho = (cost - new_cost) / predicted.max(f64::MIN_POSITIVE);
                     x = c;
                     cost = new_cost;
@@ -1047,8 +1077,7 @@ pub(crate) fn lm_minimise<const P: usize, M: LeastSquares<P>>(
                         cost = lin_cost;
                     }
                     xv = model.magnitude(&x);
-                    lambda *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
-                    nu = 2.0;
+                    damping.accept(rho);
                     break;
                 }
             }
@@ -1056,9 +1085,7 @@ pub(crate) fn lm_minimise<const P: usize, M: LeastSquares<P>>(
                 stop = StopReason::StepConverged;
                 break 'outer;
             }
-            lambda *= nu;
-            nu *= 2.0;
-            if lambda > MAX_DAMPING {
+            if !damping.reject() {
                 stop = StopReason::NoFurtherDecrease;
                 break 'outer;
             }
