@@ -17,10 +17,7 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("calibrate_intrinsics");
     for v in [5usize, 20, 100] {
         for (name, solver) in [("schur", NormalSolver::Schur), ("dense", NormalSolver::Dense)] {
-            let o = CalibrateOptions {
-                solver,
-                ..Default::default()
-            };
+            let o = CalibrateOptions::default().with_solver(solver);
             g.bench_with_input(BenchmarkId::new(name, v), &v, |b, &v| {
                 b.iter(|| calibrate_intrinsics(black_box(&views[..v]), &sensor, &o).unwrap())
             });

@@ -17,12 +17,10 @@ fn bench(c: &mut Criterion) {
             &scene.sensor,
             &scene.intrinsics,
             &scene.ref_from_camera,
-            &RenderOptions {
-                noise_sigma: 2.0,
-                blur_sigma: blur,
-                seed: 1,
-                ..RenderOptions::default()
-            },
+            &RenderOptions::default()
+                .with_noise_sigma(2.0)
+                .with_blur_sigma(blur)
+                .with_seed(1),
         )
         .expect("render")
     };
@@ -37,10 +35,7 @@ fn bench(c: &mut Criterion) {
             ("gradient_lines", Subpixel::GradientLines),
             ("coarse", Subpixel::None),
         ] {
-            let options = DetectOptions {
-                subpixel: method,
-                ..DetectOptions::default()
-            };
+            let options = DetectOptions::default().with_subpixel(method);
             c.bench_function(&format!("detect_768x494_{name}_{method_name}"), |b| {
                 b.iter(|| black_box(detect_hexagon(black_box(&image), &options).expect("detect")))
             });

@@ -15,10 +15,7 @@ fn bench(c: &mut Criterion) {
     c.bench_function("solve_lines bolt", |b| {
         b.iter(|| solve_lines(black_box(p), black_box(&noisy), s, &LineOptions::default()))
     });
-    let planar = LineOptions {
-        method: LineMethod::Planar,
-        ..Default::default()
-    };
+    let planar = LineOptions::default().with_method(LineMethod::Planar);
     c.bench_function("solve_lines planar bolt", |b| {
         b.iter(|| solve_lines(black_box(p), black_box(&noisy), s, &planar))
     });
@@ -26,11 +23,9 @@ fn bench(c: &mut Criterion) {
     c.bench_function("estimate_camera bolt (all starts + LM)", |b| {
         b.iter(|| estimate_camera(black_box(p), black_box(&noisy), s, &o))
     });
-    let known = EstimateOptions {
-        focal_mm: Some(sc.intrinsics.focal_mm),
-        scale: Some(1.0),
-        ..Default::default()
-    };
+    let known = EstimateOptions::default()
+        .with_focal_mm(Some(sc.intrinsics.focal_mm))
+        .with_scale(Some(1.0));
     c.bench_function("estimate_camera bolt known f,S (pose only)", |b| {
         b.iter(|| estimate_camera(black_box(p), black_box(&noisy), s, &known))
     });

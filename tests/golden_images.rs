@@ -50,11 +50,9 @@ fn cases() -> Vec<Case> {
         name: "paper_140_dark_blur0.6.png",
         image: render_scene(
             &s140,
-            &RenderOptions {
-                polarity: Polarity::Dark,
-                blur_sigma: 0.6,
-                ..RenderOptions::default()
-            },
+            &RenderOptions::default()
+                .with_polarity(Polarity::Dark)
+                .with_blur_sigma(0.6),
         ),
         vertices: s140.pixels.clone(),
         tolerance_px: 0.005,
@@ -73,12 +71,10 @@ fn cases() -> Vec<Case> {
             320,
             200,
             std::slice::from_ref(&hex),
-            &RenderOptions {
-                noise_sigma: 2.0,
-                clutter: 5,
-                seed: 8,
-                ..RenderOptions::default()
-            },
+            &RenderOptions::default()
+                .with_noise_sigma(2.0)
+                .with_clutter(5)
+                .with_seed(8),
         )
         .unwrap(),
         vertices: hex,

@@ -15,10 +15,7 @@ use proptest::test_runner::RngSeed;
 
 /// Relative errors of f, S, R (Frobenius), T and whether f/S were flagged poorly determined.
 fn relative_errors(scene: &Scene, method: LineMethod) -> Result<([f64; 4], bool), String> {
-    let opts = LineOptions {
-        method,
-        ..Default::default()
-    };
+    let opts = LineOptions::default().with_method(method);
     let est = solve_lines(&scene.points, &scene.pixels, &scene.sensor, &opts).map_err(|e| e.to_string())?;
     let truth = &scene.ref_from_camera;
     Ok((

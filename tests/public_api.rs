@@ -30,6 +30,18 @@ fn first_program_signatures() {
     let _: fn() -> Sensor = Sensor::paper;
 }
 
+/// Options are built from `Default` and `with_*` methods (they are `#[non_exhaustive]`, so a
+/// new field is not a breaking change); an `Option` field takes a value or `None`.
+#[test]
+fn options_build_with_methods() {
+    let known = EstimateOptions::default().with_focal_mm(17.5).with_scale(1.0).with_sigma_px(0.25);
+    assert_eq!((known.focal_mm, known.scale, known.sigma_px), (Some(17.5), Some(1.0), Some(0.25)));
+    let cleared = known.with_focal_mm(None);
+    assert_eq!(cleared.focal_mm, None);
+    let line = LineOptions::default().with_max_points(12);
+    assert_eq!(EstimateOptions::default().with_line(line).line.max_points, 12);
+}
+
 #[test]
 fn old_module_paths_keep_working() {
     let _: fn(&[Vector3<f64>], &[Vector2<f64>], &Sensor, &EstimateOptions) -> Result<CameraEstimate> =

@@ -136,11 +136,9 @@ pub fn intrinsics(
         .into_iter()
         .map(|px| CalibrationView::new(points.clone(), px))
         .collect();
-    let opts = CalibrateOptions {
-        distortion: mode,
-        sigma_px,
-        ..CalibrateOptions::default()
-    };
+    let opts = CalibrateOptions::default()
+        .with_distortion(mode)
+        .with_sigma_px(sigma_px);
     let c = calibrate_intrinsics(&vs, &sensor, &opts).processing(format!(
         "calibrating from {} with {}",
         views.display(),

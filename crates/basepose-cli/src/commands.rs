@@ -202,13 +202,11 @@ pub fn render(
     let loc = locator(&cfg, config)?;
     let q = joints_or_config(joints, &cfg, config)?;
     let (intr, ref_from_camera) = commanded_camera(&loc, &q, config, "render")?;
-    let opts = RenderOptions {
-        antialias: Antialias::Exact,
-        noise_sigma: noise,
-        blur_sigma: blur,
-        seed,
-        ..RenderOptions::default()
-    };
+    let opts = RenderOptions::default()
+        .with_antialias(Antialias::Exact)
+        .with_noise_sigma(noise)
+        .with_blur_sigma(blur)
+        .with_seed(seed);
     let img =
         render_target(loc.target_points(), loc.sensor(), &intr, &ref_from_camera, &opts).processing("rendering")?;
     std::fs::write(out, img.to_png().processing("encoding PNG")?)

@@ -273,11 +273,9 @@ pub fn run(a: &SweepArgs) -> Result<(), Fail> {
         } else {
             NoiseKind::Uniform
         },
-        estimate: EstimateOptions {
-            distortion,
-            line: cfg.line_options(),
-            ..EstimateOptions::default()
-        },
+        estimate: EstimateOptions::default()
+            .with_distortion(distortion)
+            .with_line(cfg.line_options()),
         check_global: false,
     };
     let rows = sweep(&scene, &sigmas, &options).processing(format!("sweep of {}", a.config.display()))?;

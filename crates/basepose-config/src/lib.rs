@@ -440,19 +440,17 @@ impl Config {
             })?;
         let p = self.plan.unwrap_or_default();
         let d = basepose_core::multiview::plan::PlanOptions::default();
-        let o = basepose_core::multiview::plan::PlanOptions {
-            focal_mm: intr.focal_mm,
-            scale: intr.scale,
-            distortion: intr.distortion,
-            sigma_px: self.noise.map_or(d.sigma_px, |n| n.sigma_px),
-            k: p.k.unwrap_or(d.k),
-            margin_px: p.margin_px.unwrap_or(d.margin_px),
-            yaw_length: p.yaw_length.or(d.yaw_length),
-            estimate_intrinsics: p.estimate_intrinsics.unwrap_or(d.estimate_intrinsics),
-            samples: p.samples.unwrap_or(d.samples),
-            seed: p.seed.unwrap_or(d.seed),
-            ..d
-        };
+        let o = d
+            .with_focal_mm(intr.focal_mm)
+            .with_scale(intr.scale)
+            .with_distortion(intr.distortion)
+            .with_sigma_px(self.noise.map_or(d.sigma_px, |n| n.sigma_px))
+            .with_k(p.k.unwrap_or(d.k))
+            .with_margin_px(p.margin_px.unwrap_or(d.margin_px))
+            .with_yaw_length(p.yaw_length.or(d.yaw_length))
+            .with_estimate_intrinsics(p.estimate_intrinsics.unwrap_or(d.estimate_intrinsics))
+            .with_samples(p.samples.unwrap_or(d.samples))
+            .with_seed(p.seed.unwrap_or(d.seed));
         if o.k == 0 {
             return Err(cfg_error(format!("config {}: plan.k: must be >= 1", file.display())));
         }
@@ -478,10 +476,7 @@ impl Config {
             .as_deref()
             .and_then(|m| m.parse().ok())
             .unwrap_or_default();
-        basepose_core::LineOptions {
-            method,
-            ..Default::default()
-        }
+        basepose_core::LineOptions::default().with_method(method)
     }
 }
 

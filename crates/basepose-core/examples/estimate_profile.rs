@@ -24,11 +24,9 @@ fn main() {
     let mut rng = SceneRng::new(1);
     let noisy = sc.noisy_pixels_uniform(&mut rng, 0.25);
     let (p, s) = (&sc.points, &sc.sensor);
-    let known = EstimateOptions {
-        focal_mm: Some(sc.intrinsics.focal_mm),
-        scale: Some(1.0),
-        ..Default::default()
-    };
+    let known = EstimateOptions::default()
+        .with_focal_mm(Some(sc.intrinsics.focal_mm))
+        .with_scale(Some(1.0));
     let mut acc = 0.0;
     match mode {
         "lines" => {
@@ -70,11 +68,9 @@ fn dump(n: usize) {
     for (k, sc) in scenes.iter().enumerate() {
         for trial in 0..n {
             let px = sc.noisy_pixels_uniform(&mut rng, 0.25);
-            let known = EstimateOptions {
-                focal_mm: Some(sc.intrinsics.focal_mm),
-                scale: Some(sc.intrinsics.scale),
-                ..Default::default()
-            };
+            let known = EstimateOptions::default()
+                .with_focal_mm(Some(sc.intrinsics.focal_mm))
+                .with_scale(Some(sc.intrinsics.scale));
             let runs = [
                 (
                     "lines",

@@ -53,6 +53,7 @@
     )
 )]
 
+mod builder;
 pub mod camera;
 
 pub mod error;

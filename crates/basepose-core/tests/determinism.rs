@@ -88,12 +88,10 @@ fn estimate_camera_is_bit_identical_across_runs_and_threads() {
         .collect();
     let opts = [
         EstimateOptions::default(),
-        EstimateOptions {
-            focal_mm: Some(17.5),
-            scale: Some(1.0),
-            sigma_px: Some(0.25),
-            ..EstimateOptions::default()
-        },
+        EstimateOptions::default()
+            .with_focal_mm(Some(17.5))
+            .with_scale(Some(1.0))
+            .with_sigma_px(Some(0.25)),
     ];
     let run = || -> Vec<String> {
         frames

@@ -49,16 +49,10 @@ fn decode_limit_is_configurable() {
 #[test]
 fn detection_refuses_images_over_max_pixels() {
     let img = GrayImage::filled(20, 20, 7);
-    let small = DetectOptions {
-        max_pixels: 399,
-        ..Default::default()
-    };
+    let small = DetectOptions::default().with_max_pixels(399);
     assert_eq!(too_large(detect_hexagon(&img, &small)), (400, 399));
     // Within the limit the same image gets past the check (no contrast: not found).
-    let roomy = DetectOptions {
-        max_pixels: 400,
-        ..Default::default()
-    };
+    let roomy = DetectOptions::default().with_max_pixels(400);
     assert_eq!(detect_hexagon(&img, &roomy).unwrap_err().kind(), ErrorKind::NotFound);
 }
 
@@ -76,18 +70,12 @@ fn rendering_refuses_huge_sizes_without_allocating_and_limits_clutter() {
         (value, limit),
         (u64::from(u32::MAX) * u64::from(u32::MAX), DEFAULT_MAX_PIXELS)
     );
-    let tight = RenderOptions {
-        max_pixels: 99,
-        ..Default::default()
-    };
+    let tight = RenderOptions::default().with_max_pixels(99);
     assert_eq!(
         too_large(render_polygons(10, 10, std::slice::from_ref(&tri), &tight)),
         (100, 99)
     );
-    let raised = RenderOptions {
-        max_pixels: 100,
-        ..Default::default()
-    };
+    let raised = RenderOptions::default().with_max_pixels(100);
     assert_eq!(
         render_polygons(10, 10, std::slice::from_ref(&tri), &raised)
             .unwrap()
@@ -95,10 +83,7 @@ fn rendering_refuses_huge_sizes_without_allocating_and_limits_clutter() {
             .len(),
         100
     );
-    let cluttered = RenderOptions {
-        clutter: MAX_CLUTTER + 1,
-        ..Default::default()
-    };
+    let cluttered = RenderOptions::default().with_clutter(MAX_CLUTTER + 1);
     assert_eq!(
         too_large(render_polygons(10, 10, &[tri], &cluttered)),
         (MAX_CLUTTER as u64 + 1, MAX_CLUTTER as u64)
@@ -174,18 +159,12 @@ fn the_pairwise_solver_limits_its_points_and_the_limit_is_an_option() {
         (n as u64, DEFAULT_MAX_LINE_POINTS as u64)
     );
     // A lower option refuses the paper's six points; six passes with max_points = 6.
-    let five = LineOptions {
-        max_points: 5,
-        ..Default::default()
-    };
+    let five = LineOptions::default().with_max_points(5);
     assert_eq!(
         too_large(solve_lines(&sc.points, &sc.pixels, &sc.sensor, &five)),
         (6, 5)
     );
-    let six = LineOptions {
-        max_points: 6,
-        ..Default::default()
-    };
+    let six = LineOptions::default().with_max_points(6);
     assert!(solve_lines(&sc.points, &sc.pixels, &sc.sensor, &six).is_ok());
 }
 
@@ -200,11 +179,9 @@ fn every_solver_refuses_more_than_max_points() {
         too_large(solve_pose_linear(&points, &pixels, &sc.sensor, &sc.intrinsics)),
         expected
     );
-    let known = EstimateOptions {
-        focal_mm: Some(17.5),
-        scale: Some(1.0),
-        ..Default::default()
-    };
+    let known = EstimateOptions::default()
+        .with_focal_mm(Some(17.5))
+        .with_scale(Some(1.0));
     assert_eq!(
         too_large(estimate_camera(&points, &pixels, &sc.sensor, &known)),
         expected

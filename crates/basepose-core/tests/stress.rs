@@ -469,13 +469,7 @@ fn chi2_quantiles_match_tables() {
 
 #[test]
 fn estimate_free_intrinsics_never_lies() {
-    let lies = stress_estimate(
-        |_| EstimateOptions {
-            sigma_px: Some(SIGMA),
-            ..EstimateOptions::default()
-        },
-        11,
-    );
+    let lies = stress_estimate(|_| EstimateOptions::default().with_sigma_px(Some(SIGMA)), 11);
     assert!(lies.is_empty(), "{} lies:\n{}", lies.len(), lies.join("\n"));
 }
 
@@ -488,11 +482,11 @@ fn estimate_free_intrinsics_with_estimated_sigma_never_lies() {
 #[test]
 fn estimate_known_intrinsics_never_lies() {
     let lies = stress_estimate(
-        |s| EstimateOptions {
-            focal_mm: Some(s.intrinsics.focal_mm),
-            scale: Some(s.intrinsics.scale),
-            sigma_px: Some(SIGMA),
-            ..EstimateOptions::default()
+        |s| {
+            EstimateOptions::default()
+                .with_focal_mm(Some(s.intrinsics.focal_mm))
+                .with_scale(Some(s.intrinsics.scale))
+                .with_sigma_px(Some(SIGMA))
         },
         13,
     );
@@ -559,12 +553,10 @@ fn crlb_is_finite_positive_and_below_the_estimate_covariance() {
             assert!(eig.min() >= -1e-9 * eig.max(), "{}: eigenvalues {eig}", c.name);
             // The estimate from exact pixels sits at the truth: its covariance (σ given)
             // is the bound plus any ambiguity term, never below it.
-            let opts = EstimateOptions {
-                focal_mm: fix.then_some(s.intrinsics.focal_mm),
-                scale: fix.then_some(s.intrinsics.scale),
-                sigma_px: Some(SIGMA),
-                ..EstimateOptions::default()
-            };
+            let opts = EstimateOptions::default()
+                .with_focal_mm(fix.then_some(s.intrinsics.focal_mm))
+                .with_scale(fix.then_some(s.intrinsics.scale))
+                .with_sigma_px(Some(SIGMA));
             let Ok(est) = estimate_camera(&s.points, &s.pixels, &s.sensor, &opts) else {
                 continue;
             };
@@ -676,12 +668,10 @@ fn a_given_sigma_contradicted_by_the_residual_is_not_trusted() {
             let mut px = scene.pixels.clone();
             px[bad] += Vector2::new(30.0, -20.0);
             for known in [false, true] {
-                let opts = EstimateOptions {
-                    focal_mm: known.then_some(17.5),
-                    scale: known.then_some(1.0),
-                    sigma_px: Some(SIGMA),
-                    ..EstimateOptions::default()
-                };
+                let opts = EstimateOptions::default()
+                    .with_focal_mm(known.then_some(17.5))
+                    .with_scale(known.then_some(1.0))
+                    .with_sigma_px(Some(SIGMA));
                 let r = estimate_camera(&scene.points, &px, &scene.sensor, &opts);
                 if let Ok(e) = &r {
                     assert!(e.sigma_px_used.unwrap() > 4.0 * SIGMA, "view {view}: {e:?}");

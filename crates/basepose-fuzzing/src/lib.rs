@@ -219,10 +219,7 @@ pub fn solvers(data: &[u8]) {
         .collect();
     let sensor = sensor(&mut r);
     let method = [LineMethod::Homogeneous, LineMethod::Paper, LineMethod::Planar][usize::from(r.u8() % 3)];
-    let line = LineOptions {
-        method,
-        ..Default::default()
-    };
+    let line = LineOptions::default().with_method(method);
     if let Ok(e) = solve_lines(&points, &pixels, &sensor, &line) {
         check_estimate("solve_lines", &e);
     }
@@ -230,10 +227,7 @@ pub fn solvers(data: &[u8]) {
     let f = r.f64_near(scene.intrinsics.focal_mm);
     let s = r.f64_near(scene.intrinsics.scale);
     let mode = r.u8();
-    let mut options = EstimateOptions {
-        line,
-        ..Default::default()
-    };
+    let mut options = EstimateOptions::default().with_line(line);
     if mode & 1 != 0 {
         options.focal_mm = Some(f);
     }
@@ -394,12 +388,10 @@ pub fn image(data: &[u8]) {
     let Ok(img) = decode_image(bytes) else {
         return;
     };
-    let options = DetectOptions {
-        polarity: [Polarity::Auto, Polarity::Bright, Polarity::Dark][usize::from(flags % 3)],
-        subpixel: [Subpixel::EdgeModel, Subpixel::GradientLines, Subpixel::None][usize::from((flags / 3) % 3)],
-        min_area_px: if flags & 0x80 != 0 { 4.0 } else { 64.0 },
-        ..Default::default()
-    };
+    let options = DetectOptions::default()
+        .with_polarity([Polarity::Auto, Polarity::Bright, Polarity::Dark][usize::from(flags % 3)])
+        .with_subpixel([Subpixel::EdgeModel, Subpixel::GradientLines, Subpixel::None][usize::from((flags / 3) % 3)])
+        .with_min_area_px(if flags & 0x80 != 0 { 4.0 } else { 64.0 });
     let Ok(det) = detect_hexagon(&img, &options) else {
         return;
     };
@@ -564,8 +556,8 @@ pub fn multiview(data: &[u8]) {
         .iter()
         .map(|px| CalibrationView::new(points.clone(), px.clone()))
         .collect();
-    let options = CalibrateOptions {
-        distortion: match mode % 3 {
+    let options = CalibrateOptions::default()
+        .with_distortion(match mode % 3 {
             0 => DistortionMode::None,
             1 => DistortionMode::Given(distortion),
             _ => DistortionMode::Estimate {
@@ -573,19 +565,17 @@ pub fn multiview(data: &[u8]) {
                 tangential: mode & 4 != 0,
                 k3: mode & 8 != 0,
             },
-        },
-        sigma_px,
-        lm,
-        line: LineOptions {
-            method: [LineMethod::Homogeneous, LineMethod::Paper, LineMethod::Planar][usize::from((mode >> 4) % 3)],
-            ..Default::default()
-        },
-        solver: if mode & 0x80 != 0 {
+        })
+        .with_sigma_px(sigma_px)
+        .with_lm(lm)
+        .with_line(LineOptions::default().with_method(
+            [LineMethod::Homogeneous, LineMethod::Paper, LineMethod::Planar][usize::from((mode >> 4) % 3)],
+        ))
+        .with_solver(if mode & 0x80 != 0 {
             NormalSolver::Dense
         } else {
             NormalSolver::Schur
-        },
-    };
+        });
     if let Ok(c) = calibrate_intrinsics(&calib_views, &sensor, &options) {
         let i = &c.intrinsics;
         assert!(
@@ -629,11 +619,10 @@ pub fn multiview(data: &[u8]) {
     if let Ok(c) = calibrate_hand_eye(&base_from_hand, &ref_from_camera, method) {
         check_hand_eye("calibrate_hand_eye", &c);
     }
-    let he_options = HandEyeOptions {
-        min_rotation_deg: r.f64_near(1.0),
-        min_axis_spread_deg: r.f64_near(2.0),
-        lm,
-    };
+    let he_options = HandEyeOptions::default()
+        .with_min_rotation_deg(r.f64_near(1.0))
+        .with_min_axis_spread_deg(r.f64_near(2.0))
+        .with_lm(lm);
     if let Ok(c) = calibrate_hand_eye_with(&base_from_hand, &ref_from_camera, method, &he_options) {
         check_hand_eye("calibrate_hand_eye_with", &c);
     }
@@ -647,7 +636,7 @@ pub fn multiview(data: &[u8]) {
         })
         .collect();
     let intrinsics = Intrinsics::new(r.f64_near(arm.view.intrinsics.focal_mm), r.f64_near(1.0))
-        .map(|i| Intrinsics { distortion, ..i })
+        .map(|i| i.with_distortion(distortion))
         .unwrap_or(arm.view.intrinsics);
     let start = pose_near(&mut r, &arm.hand_from_camera);
     let start = (flags & 4 != 0).then_some(&start);
@@ -661,17 +650,16 @@ pub fn multiview(data: &[u8]) {
     let fuse_flags = r.u8();
     let mut covariance_6 = nalgebra::SMatrix::<f64, 6, 6>::identity();
     covariance_6 *= r.f64_near(1e-6);
-    let options = FuseOptions {
-        focal_mm: (fuse_flags & 1 != 0).then(|| r.f64_near(arm.view.intrinsics.focal_mm)),
-        scale: (fuse_flags & 2 != 0).then(|| r.f64_near(1.0)),
-        distortion,
-        sigma_px,
-        joint_sigma: (fuse_flags & 4 != 0).then(|| (0..arm.chain.dof()).map(|_| r.f64_near(1e-3)).collect()),
-        hand_eye_covariance: (fuse_flags & 8 != 0).then_some(covariance_6),
-        commanded_ref_from_base: (fuse_flags & 16 != 0).then(|| pose_near(&mut r, &arm.ref_from_base)),
-        all_starts: fuse_flags & 32 != 0,
-        lm,
-    };
+    let options = FuseOptions::default()
+        .with_focal_mm((fuse_flags & 1 != 0).then(|| r.f64_near(arm.view.intrinsics.focal_mm)))
+        .with_scale((fuse_flags & 2 != 0).then(|| r.f64_near(1.0)))
+        .with_distortion(distortion)
+        .with_sigma_px(sigma_px)
+        .with_joint_sigma((fuse_flags & 4 != 0).then(|| (0..arm.chain.dof()).map(|_| r.f64_near(1e-3)).collect()))
+        .with_hand_eye_covariance((fuse_flags & 8 != 0).then_some(covariance_6))
+        .with_commanded_ref_from_base((fuse_flags & 16 != 0).then(|| pose_near(&mut r, &arm.ref_from_base)))
+        .with_all_starts(fuse_flags & 32 != 0)
+        .with_lm(lm);
     if let Ok(b) = locate_base_multi(&points, &observations, &sensor, &arm.chain, &hand_from_camera, &options) {
         let i = &b.intrinsics;
         assert!(
@@ -714,20 +702,19 @@ pub fn multiview(data: &[u8]) {
 
     // The view plan, kept small: one input must run in milliseconds.
     let plan_flags = r.u8();
-    let options = PlanOptions {
-        focal_mm: r.f64_near(arm.view.intrinsics.focal_mm),
-        scale: r.f64_near(1.0),
-        distortion,
-        sigma_px: sigma_px.unwrap_or(0.25),
-        k: usize::from(plan_flags % 4),
-        margin_px: r.f64_near(10.0),
-        yaw_length: (plan_flags & 4 != 0).then(|| r.f64_near(0.5)),
-        samples: usize::from(r.u8()).min(200),
-        seed: u64::from(r.u8()),
-        starts: usize::from(r.u8() % 5),
-        min_step: r.f64_near(1e-3),
-        estimate_intrinsics: plan_flags & 8 != 0,
-    };
+    let options = PlanOptions::default()
+        .with_focal_mm(r.f64_near(arm.view.intrinsics.focal_mm))
+        .with_scale(r.f64_near(1.0))
+        .with_distortion(distortion)
+        .with_sigma_px(sigma_px.unwrap_or(0.25))
+        .with_k(usize::from(plan_flags % 4))
+        .with_margin_px(r.f64_near(10.0))
+        .with_yaw_length((plan_flags & 4 != 0).then(|| r.f64_near(0.5)))
+        .with_samples(usize::from(r.u8()).min(200))
+        .with_seed(u64::from(r.u8()))
+        .with_starts(usize::from(r.u8() % 5))
+        .with_min_step(r.f64_near(1e-3))
+        .with_estimate_intrinsics(plan_flags & 8 != 0);
     let ref_from_base = pose_near(&mut r, &arm.ref_from_base);
     if let Ok(p) = plan_views(
         &points,

@@ -13,7 +13,8 @@ fn subnormal_pixel_pitch_is_refused_and_never_gives_a_nan_estimate() {
     assert!(matches!(err, Error::InvalidValue { argument: "dx", .. }), "{err}");
     // The fields are public, so the estimator must cope with such a sensor too.
     let sc = Scene::paper_150().unwrap();
-    let sensor = Sensor { dx, ..sc.sensor };
+    let mut sensor = sc.sensor;
+    sensor.dx = dx;
     match estimate_camera(&sc.points, &sc.pixels, &sensor, &EstimateOptions::default()) {
         Ok(e) => {
             assert!(e.rms_px.is_finite() && e.focal_mm().is_finite(), "{e:?}");
@@ -30,11 +31,9 @@ fn huge_sigma_is_refused_instead_of_a_nan_covariance() {
     use basepose_core::refine::MAX_SIGMA_PX;
     let sc = Scene::paper_150().unwrap();
     for sigma in [f64::MAX, 1e300, MAX_SIGMA_PX * 2.0] {
-        let o = EstimateOptions {
-            scale: Some(1e12),
-            sigma_px: Some(sigma),
-            ..Default::default()
-        };
+        let o = EstimateOptions::default()
+            .with_scale(Some(1e12))
+            .with_sigma_px(Some(sigma));
         let err = estimate_camera(&sc.points, &sc.pixels, &sc.sensor, &o).unwrap_err();
         assert!(
             matches!(
@@ -67,10 +66,7 @@ fn huge_sigma_is_refused_instead_of_a_nan_covariance() {
         );
     }
     // The largest accepted σ still gives a finite covariance.
-    let o = EstimateOptions {
-        sigma_px: Some(MAX_SIGMA_PX),
-        ..Default::default()
-    };
+    let o = EstimateOptions::default().with_sigma_px(Some(MAX_SIGMA_PX));
     let e = estimate_camera(&sc.points, &sc.pixels, &sc.sensor, &o).unwrap();
     assert!(e.covariance.unwrap().iter().all(|v| v.is_finite()));
 }
@@ -133,14 +129,14 @@ fn tiny_plan_min_step_is_refused_and_the_compass_search_is_bounded() {
     use basepose_core::scene::ArmScene;
     use basepose_core::{plan_views, PlanOptions};
     let arm = ArmScene::paper_150_youbot().unwrap();
-    let options = |min_step: f64| PlanOptions {
-        focal_mm: 21.49609375,
-        k: 3,
-        samples: 0,
-        seed: 3,
-        starts: 1,
-        min_step,
-        ..Default::default()
+    let options = |min_step: f64| {
+        PlanOptions::default()
+            .with_focal_mm(21.49609375)
+            .with_k(3)
+            .with_samples(0)
+            .with_seed(3)
+            .with_starts(1)
+            .with_min_step(min_step)
     };
     let plan = |o: &PlanOptions| {
         plan_views(
@@ -201,10 +197,7 @@ fn bad_commanded_base_pose_is_refused_instead_of_a_nan_correction() {
         ..arm.ref_from_base
     };
     let run = |commanded: Pose, hand_from_camera: &Pose| {
-        let o = FuseOptions {
-            commanded_ref_from_base: Some(commanded),
-            ..FuseOptions::default()
-        };
+        let o = FuseOptions::default().with_commanded_ref_from_base(Some(commanded));
         locate_base_multi(
             &arm.view.points,
             &obs,
@@ -251,11 +244,7 @@ fn plan_views_refuses_bad_pose_arguments() {
     use nalgebra::Vector3;
     let arm = ArmScene::paper_150_youbot().unwrap();
     let nan_rotation = Pose::from_rotation_vector(Vector3::new(1e300, 1e300, 0.0), Vector3::zeros());
-    let o = PlanOptions {
-        samples: 20,
-        starts: 1,
-        ..Default::default()
-    };
+    let o = PlanOptions::default().with_samples(20).with_starts(1);
     let plan = |hand_from_camera: &Pose, ref_from_base: &Pose| {
         plan_views(
             &arm.view.points,

@@ -175,12 +175,10 @@ fn calibrate_intrinsics(
         }
         lm.max_iterations = m;
     }
-    let opts = CalibrateOptions {
-        distortion: distortion_mode(distortion)?,
-        sigma_px,
-        lm,
-        ..CalibrateOptions::default()
-    };
+    let opts = CalibrateOptions::default()
+        .with_distortion(distortion_mode(distortion)?)
+        .with_sigma_px(sigma_px)
+        .with_lm(lm);
     let s = sensor.inner;
     let inner = py.detach(|| calibrate::calibrate_intrinsics(&vs, &s, &opts)).py_err()?;
     Ok(PyIntrinsicsCalibration { inner, sensor: s })

@@ -95,16 +95,14 @@ fn locate_base_multi(
         Some(c) => Some(pose_arg(c, "commanded")?),
         None => None,
     };
-    let options = FuseOptions {
-        focal_mm,
-        scale,
-        distortion: distortion_arg(distortion)?,
-        sigma_px,
-        joint_sigma: joint_sigma_arg(joint_sigma, chain.inner.dof())?,
-        hand_eye_covariance,
-        commanded_ref_from_base: commanded,
-        ..FuseOptions::default()
-    };
+    let options = FuseOptions::default()
+        .with_focal_mm(focal_mm)
+        .with_scale(scale)
+        .with_distortion(distortion_arg(distortion)?)
+        .with_sigma_px(sigma_px)
+        .with_joint_sigma(joint_sigma_arg(joint_sigma, chain.inner.dof())?)
+        .with_hand_eye_covariance(hand_eye_covariance)
+        .with_commanded_ref_from_base(commanded);
     let s = sensor.inner;
     let c = &chain.inner;
     let est = py

@@ -150,17 +150,15 @@ fn render_target<'py>(
     } else {
         Antialias::Supersample(supersample)
     };
-    let opts = RenderOptions {
-        antialias,
-        noise_sigma,
-        blur_sigma,
-        background,
-        foreground,
-        polarity,
-        clutter,
-        seed,
-        ..RenderOptions::default()
-    };
+    let opts = RenderOptions::default()
+        .with_antialias(antialias)
+        .with_noise_sigma(noise_sigma)
+        .with_blur_sigma(blur_sigma)
+        .with_background(background)
+        .with_foreground(foreground)
+        .with_polarity(polarity)
+        .with_clutter(clutter)
+        .with_seed(seed);
     let s = sensor.inner;
     let img = py
         .detach(|| render::render_target(&pts, &s, &intr, &p, &opts))
@@ -180,12 +178,10 @@ fn detect_options(
         PySubpixel::None => Subpixel::None,
     };
     let roi = roi.map(|(x, y, width, height)| Roi { x, y, width, height });
-    Ok(DetectOptions {
-        polarity,
-        roi,
-        subpixel,
-        ..DetectOptions::default()
-    })
+    Ok(DetectOptions::default()
+        .with_polarity(polarity)
+        .with_roi(roi)
+        .with_subpixel(subpixel))
 }
 
 fn report_dict<'py>(py: Python<'py>, d: &Detection) -> PyResult<Bound<'py, PyDict>> {

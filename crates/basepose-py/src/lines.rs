@@ -58,10 +58,7 @@ fn solve_lines(
     let pts = points3(object_points, "object_points")?;
     let px = points2(pixels, "pixels")?;
     let method = PyLineMethod::from_opt(method, "method", PyLineMethod::Homogeneous)?.core();
-    let opts = LineOptions {
-        method,
-        ..Default::default()
-    };
+    let opts = LineOptions::default().with_method(method);
     let s = sensor.inner;
     let est = py.detach(|| lines::solve_lines(&pts, &px, &s, &opts)).py_err()?;
     Ok(PyCameraEstimate { inner: est, sensor: s })

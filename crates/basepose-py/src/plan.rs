@@ -56,19 +56,17 @@ fn plan_views(
     if k > 64 {
         return Err(invalid("k", format!("{k} views is more than the planner handles (64)")));
     }
-    let options = PlanOptions {
-        focal_mm,
-        scale,
-        distortion: distortion_arg(distortion)?,
-        sigma_px,
-        k,
-        margin_px,
-        yaw_length,
-        samples,
-        seed,
-        estimate_intrinsics,
-        ..PlanOptions::default()
-    };
+    let options = PlanOptions::default()
+        .with_focal_mm(focal_mm)
+        .with_scale(scale)
+        .with_distortion(distortion_arg(distortion)?)
+        .with_sigma_px(sigma_px)
+        .with_k(k)
+        .with_margin_px(margin_px)
+        .with_yaw_length(yaw_length)
+        .with_samples(samples)
+        .with_seed(seed)
+        .with_estimate_intrinsics(estimate_intrinsics);
     let s = sensor.inner;
     let c = &chain.inner;
     let p = py

@@ -94,24 +94,19 @@ fn options(
             scale_px: loss_scale_px,
         },
     };
-    let mut lm = LmOptions {
-        loss,
-        ..LmOptions::default()
-    };
+    let mut lm = LmOptions::default().with_loss(loss);
     if let Some(m) = max_iterations {
         if m == 0 {
             return Err(invalid("max_iterations", "must be >= 1"));
         }
         lm.max_iterations = m;
     }
-    Ok(EstimateOptions {
-        focal_mm,
-        scale,
-        distortion: mode,
-        sigma_px,
-        lm,
-        ..EstimateOptions::default()
-    })
+    Ok(EstimateOptions::default()
+        .with_focal_mm(focal_mm)
+        .with_scale(scale)
+        .with_distortion(mode)
+        .with_sigma_px(sigma_px)
+        .with_lm(lm))
 }
 
 /// The maximum-likelihood camera estimate: linear starts (line-plane, planar variant,

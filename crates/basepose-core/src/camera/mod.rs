@@ -22,6 +22,7 @@ pub const MAX_PITCH_MM: f64 = 1e6;
 
 /// The pixel grid: size, pixel pitch and image centre.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct Sensor {
     /// Width in pixels (columns).
     pub width: u32,
@@ -272,6 +273,7 @@ impl Distortion {
 
 /// The intrinsics the paper estimates: `f` (mm), `S` and optional distortion.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct Intrinsics {
     /// Effective focal length in mm.
     pub focal_mm: f64,

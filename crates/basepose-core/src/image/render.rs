@@ -45,6 +45,7 @@ pub use super::polarity::Polarity;
 
 /// Options of [`render_target`] and [`render_polygons`].
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct RenderOptions {
     /// Anti-aliasing.
     pub antialias: Antialias,
@@ -72,6 +73,20 @@ pub struct RenderOptions {
     /// coverage and level buffers at 8 bytes a pixel each).
     pub max_pixels: u64,
 }
+
+crate::builder::with_methods!(RenderOptions {
+    with_antialias => antialias: Antialias,
+    with_noise_sigma => noise_sigma: f64,
+    with_blur_sigma => blur_sigma: f64,
+    with_gain => gain: f64,
+    with_offset => offset: f64,
+    with_background => background: f64,
+    with_foreground => foreground: f64,
+    with_polarity => polarity: Polarity,
+    with_clutter => clutter: usize,
+    with_seed => seed: u64,
+    with_max_pixels => max_pixels: u64,
+});
 
 /// The largest number of clutter shapes drawn ([`RenderOptions::clutter`]).
 pub const MAX_CLUTTER: usize = 10_000;

@@ -88,6 +88,7 @@ pub enum NormalSolver {
 
 /// Options of [`calibrate_intrinsics`].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[non_exhaustive]
 pub struct CalibrateOptions {
     /// Lens distortion: none, given (held fixed) or estimated (shared by all views), with
     /// the semantics of [`DistortionMode`].
@@ -102,6 +103,15 @@ pub struct CalibrateOptions {
     /// The normal-equation solver.
     pub solver: NormalSolver,
 }
+
+crate::builder::with_methods!(CalibrateOptions {
+    with_distortion => distortion: DistortionMode,
+    with_lm => lm: LmOptions,
+    with_line => line: LineOptions,
+    with_solver => solver: NormalSolver,
+} optional {
+    with_sigma_px => sigma_px: f64,
+});
 
 /// The result of [`calibrate_intrinsics`].
 #[derive(Debug, Clone, PartialEq)]
@@ -555,6 +565,25 @@ fn estimated_shared(mode: &DistortionMode) -> [bool; SHARED_PARAMETERS] {
 /// error (mismatched lengths, too few points, NaN, collinear points; a view that cannot be
 /// fitted even with the shared start); [`Error::InvalidValue`] for bad options;
 /// [`Error::NotConverged`] with the LM report when the joint refinement does not converge.
+///
+/// # Examples
+/// Three views of the paper's bolt at known poses, calibrated back to f = 17.5 mm, S = 1:
+/// ```
+/// use basepose_core::{calibrate_intrinsics, examples, project_points, CalibrateOptions, CalibrationView, Intrinsics, Sensor};
+///
+/// let sensor = Sensor::paper();
+/// let truth = Intrinsics::new(17.5, 1.0)?;
+/// let views = examples::PAPER_VIEWS
+///     .iter()
+///     .map(|&(angle, centre)| {
+///         let pixels = project_points(&examples::paper_bolt(), &sensor, &truth, &examples::paper_pose(angle, centre))?;
+///         Ok(CalibrationView::new(examples::paper_bolt(), pixels))
+///     })
+///     .collect::<basepose_core::Result<Vec<_>>>()?;
+/// let calibration = calibrate_intrinsics(&views, &sensor, &CalibrateOptions::default().with_sigma_px(0.25))?;
+/// assert!((calibration.intrinsics.focal_mm - 17.5).abs() < 1e-6);
+/// # Ok::<(), basepose_core::Error>(())
+/// ```
 pub fn calibrate_intrinsics(
     views: &[CalibrationView],
     sensor: &Sensor,

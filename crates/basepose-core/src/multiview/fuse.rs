@@ -66,6 +66,7 @@ use crate::solve::refine::{
 
 /// Options of [`locate_base_multi`].
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct FuseOptions {
     /// Known focal length (mm), held fixed; `None` estimates one f shared by all views.
     pub focal_mm: Option<f64>,
@@ -89,6 +90,19 @@ pub struct FuseOptions {
     /// The Levenberg-Marquardt settings (also used for the single-view starts).
     pub lm: LmOptions,
 }
+
+crate::builder::with_methods!(FuseOptions {
+    with_distortion => distortion: Distortion,
+    with_all_starts => all_starts: bool,
+    with_lm => lm: LmOptions,
+} optional {
+    with_focal_mm => focal_mm: f64,
+    with_scale => scale: f64,
+    with_sigma_px => sigma_px: f64,
+    with_joint_sigma => joint_sigma: Vec<f64>,
+    with_hand_eye_covariance => hand_eye_covariance: SMatrix<f64, 6, 6>,
+    with_commanded_ref_from_base => commanded_ref_from_base: Pose,
+});
 
 impl Default for FuseOptions {
     fn default() -> Self {

@@ -91,6 +91,7 @@ impl HandEyeMethod {
 
 /// Options of the hand-eye calibration.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct HandEyeOptions {
     /// Hand motions that rotate less than this (degrees) are left out.
     pub min_rotation_deg: f64,
@@ -99,6 +100,12 @@ pub struct HandEyeOptions {
     /// The refinement.
     pub lm: LmOptions,
 }
+
+crate::builder::with_methods!(HandEyeOptions {
+    with_min_rotation_deg => min_rotation_deg: f64,
+    with_min_axis_spread_deg => min_axis_spread_deg: f64,
+    with_lm => lm: LmOptions,
+});
 
 impl Default for HandEyeOptions {
     fn default() -> Self {
@@ -123,6 +130,7 @@ pub struct HandEyeView {
 
 /// The result of a hand-eye calibration.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct HandEyeCalibration {
     /// `X = hand_from_camera`.
     pub hand_from_camera: Pose,

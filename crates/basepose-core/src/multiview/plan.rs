@@ -48,6 +48,7 @@ use crate::robot::kinematics::{FkOptions, SerialChain};
 
 /// Options of [`plan_views`].
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct PlanOptions {
     /// Focal length (mm), known.
     pub focal_mm: f64,
@@ -79,6 +80,22 @@ pub struct PlanOptions {
     /// critical configuration of SPEC §3.1 then score badly, as they should.
     pub estimate_intrinsics: bool,
 }
+
+crate::builder::with_methods!(PlanOptions {
+    with_focal_mm => focal_mm: f64,
+    with_scale => scale: f64,
+    with_distortion => distortion: Distortion,
+    with_sigma_px => sigma_px: f64,
+    with_k => k: usize,
+    with_margin_px => margin_px: f64,
+    with_samples => samples: usize,
+    with_seed => seed: u64,
+    with_starts => starts: usize,
+    with_min_step => min_step: f64,
+    with_estimate_intrinsics => estimate_intrinsics: bool,
+} optional {
+    with_yaw_length => yaw_length: f64,
+});
 
 impl Default for PlanOptions {
     fn default() -> Self {

@@ -53,6 +53,7 @@ impl Damping {
 
 /// Options of the Levenberg-Marquardt refinement.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct LmOptions {
     /// Maximum number of iterations (each solves the normal equations at least once).
     pub max_iterations: usize,
@@ -68,6 +69,15 @@ pub struct LmOptions {
     /// The loss on each point's reprojection distance.
     pub loss: RobustLoss,
 }
+
+crate::builder::with_methods!(LmOptions {
+    with_max_iterations => max_iterations: usize,
+    with_cost_tolerance => cost_tolerance: f64,
+    with_step_tolerance => step_tolerance: f64,
+    with_gradient_tolerance => gradient_tolerance: f64,
+    with_initial_damping => initial_damping: f64,
+    with_loss => loss: RobustLoss,
+});
 
 impl Default for LmOptions {
     fn default() -> Self {

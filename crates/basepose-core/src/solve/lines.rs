@@ -49,6 +49,7 @@ use super::estimate::{pinhole_jacobian, NormalAccumulator};
 
 /// Options of [`solve_lines`].
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct LineOptions {
     /// The linear form.
     pub method: LineMethod,
@@ -71,6 +72,17 @@ pub struct LineOptions {
     /// N(N−1)/2 pairs (default [`DEFAULT_MAX_LINE_POINTS`]; at most [`MAX_POINTS`]).
     pub max_points: usize,
 }
+
+crate::builder::with_methods!(LineOptions {
+    with_method => method: LineMethod,
+    with_rank_threshold => rank_threshold: f64,
+    with_planar_threshold => planar_threshold: f64,
+    with_collinear_threshold => collinear_threshold: f64,
+    with_paper_r5_threshold => paper_r5_threshold: f64,
+    with_critical_condition => critical_condition: f64,
+    with_focal_flag_per_px => focal_flag_per_px: f64,
+    with_max_points => max_points: usize,
+});
 
 impl Default for LineOptions {
     fn default() -> Self {

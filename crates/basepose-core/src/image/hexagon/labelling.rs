@@ -5,6 +5,7 @@ use super::*;
 
 /// Options of [`match_vertices`].
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct MatchOptions {
     /// An expected camera pose (`ref_from_camera`, e.g. from the commanded base pose or the
     /// previous estimate) that decides between labellings of equal cost.
@@ -14,6 +15,13 @@ pub struct MatchOptions {
     /// See `tie_ratio` (px).
     pub tie_px: f64,
 }
+
+crate::builder::with_methods!(MatchOptions {
+    with_tie_ratio => tie_ratio: f64,
+    with_tie_px => tie_px: f64,
+} optional {
+    with_prior_ref_from_camera => prior_ref_from_camera: Pose,
+});
 
 impl Default for MatchOptions {
     fn default() -> Self {
@@ -28,6 +36,7 @@ impl Default for MatchOptions {
 /// One cyclic labelling that was tried: model point k ↔ detected vertex
 /// `(shift + k) mod N`, or `(shift − k) mod N` when `reversed`.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct Labelling {
     /// Detected index of model point 0.
     pub shift: usize,
@@ -84,6 +93,7 @@ pub fn lines_estimator(sensor: Sensor) -> impl Fn(&[Vector3<f64>], &[Vector2<f64
 
 /// What a [`match_vertices`] estimator returns for one labelling.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct LabelFit {
     /// Reprojection RMS in px.
     pub rms_px: f64,

@@ -86,6 +86,7 @@ pub enum Subpixel {
 
 /// Options of [`detect_hexagon`].
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct DetectOptions {
     /// Bright target, dark target, or both tried (default).
     pub polarity: Polarity,
@@ -107,6 +108,19 @@ pub struct DetectOptions {
     /// [`Error::TooLarge`] (default [`DEFAULT_MAX_PIXELS`](crate::image::gray::DEFAULT_MAX_PIXELS), 64 Mpx).
     pub max_pixels: u64,
 }
+
+crate::builder::with_methods!(DetectOptions {
+    with_polarity => polarity: Polarity,
+    with_min_area_px => min_area_px: f64,
+    with_min_score => min_score: f64,
+    with_subpixel => subpixel: Subpixel,
+    with_corner_margin_px => corner_margin_px: f64,
+    with_max_iterations => max_iterations: usize,
+    with_max_pixels => max_pixels: u64,
+} optional {
+    with_roi => roi: Roi,
+    with_threshold => threshold: u8,
+});
 
 impl Default for DetectOptions {
     fn default() -> Self {

@@ -105,11 +105,16 @@ pub enum JointKind {
 
 /// Options of the forward-kinematics calls.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub struct FkOptions {
     /// Reject joint values outside `[lower, upper]` with [`Error::JointLimit`] (default
     /// true). When false, values outside the limits are used as given, never clamped.
     pub check_limits: bool,
 }
+
+crate::builder::with_methods!(FkOptions {
+    with_check_limits => check_limits: bool,
+});
 
 impl Default for FkOptions {
     fn default() -> Self {
@@ -130,6 +135,17 @@ impl FkOptions {
 /// [`SerialChain::from_urdf`] or [`SerialChain::from_dh`]. Joint values are in radians
 /// (revolute, continuous) and metres (prismatic), in the order of
 /// [`SerialChain::joint_names`] (from the base towards the tip).
+///
+/// # Examples
+/// ```
+/// use basepose_core::examples;
+///
+/// let chain = examples::youbot()?;
+/// assert_eq!(chain.dof(), 5);
+/// let base_from_tip = chain.base_from_tip(&examples::YOUBOT_PAPER_JOINTS)?;
+/// assert!(base_from_tip.translation.norm() > 0.1);
+/// # Ok::<(), basepose_core::Error>(())
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct SerialChain {
     names: Vec<String>,

@@ -29,6 +29,7 @@ pub enum DistortionMode {
 
 /// Options of [`estimate_camera`](crate::solve::refine::estimate_camera).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[non_exhaustive]
 pub struct EstimateOptions {
     /// Known focal length in mm (held fixed); `None` estimates it.
     pub focal_mm: Option<f64>,
@@ -46,6 +47,16 @@ pub struct EstimateOptions {
     /// The linear starts.
     pub line: LineOptions,
 }
+
+crate::builder::with_methods!(EstimateOptions {
+    with_distortion => distortion: DistortionMode,
+    with_lm => lm: LmOptions,
+    with_line => line: LineOptions,
+} optional {
+    with_focal_mm => focal_mm: f64,
+    with_scale => scale: f64,
+    with_sigma_px => sigma_px: f64,
+});
 
 impl EstimateOptions {
     pub(crate) fn validate(&self) -> Result<()> {
