@@ -15,7 +15,10 @@ API and through the other libraries, and writes a Markdown section of tables:
 4. hexagon detection on rendered 768x494 frames: ``bp.detect_hexagon`` against OpenCV's
    Otsu + findContours + approxPolyDP + cornerSubPix;
 5. Python overhead: basepose from Python against the Rust criterion medians, and
-   ``estimate_camera_batch`` against a Python loop.
+   ``estimate_camera_batch`` against a Python loop;
+6. hand-eye calibration against ``cv2.calibrateHandEye``;
+7. multi-image calibration on real photos (OpenCV's sample chessboards, OpenCV's corners):
+   ``bp.calibrate_intrinsics`` against ``cv2.calibrateCamera`` (``compare_real_calibration.py``).
 
 Conventions that need care (each is checked on noise-free input before anything is timed,
 and the script stops if a check fails):
@@ -29,6 +32,7 @@ and the script stops if a check fails):
   (``buildReducedModel``) so both libraries see the same 6 joints in the same order.
 
 Run: ``python benches/compare.py --out OUT.md [--criterion-dir target/criterion]``
+(``--only real-calibration`` runs section 7 alone)
 (``scripts/bench.sh`` does everything, including the venv and the release build).
 """
 
@@ -50,6 +54,8 @@ import numpy as np
 import basepose as bp
 
 import cv2
+
+import compare_real_calibration as real_calibration
 
 try:
     import pinocchio as pin
@@ -900,7 +906,19 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=2024)
     ap.add_argument("--hand-eye-views", type=int, default=8)
     ap.add_argument("--hand-eye-trials", type=int, default=200)
+    ap.add_argument("--only", choices=["real-calibration"], help="run one section alone")
     args = ap.parse_args()
+    if args.only == "real-calibration":
+        r = real_calibration.run(time_interleaved)
+        md = real_calibration.markdown(r, table, fmt_time)
+        md.append("\n" + table(["target", "measured (basepose vs other)", "verdict"],
+                               [real_calibration.target_row(r, fmt_time, verdict)]))
+        text = "\n".join(md) + "\n"
+        if args.out:
+            args.out.write_text(text)
+        else:
+            print(text)
+        return 0
 
     env = versions()  # before the work, so the load average is the machine's, not ours
     sc = Scenes(args.trials, args.seed)
@@ -922,6 +940,8 @@ def main() -> int:
     ov = run_overhead(sc, args.est_batch)
     log("hand-eye")
     he = run_hand_eye(sc, args.hand_eye_views, args.hand_eye_trials, args.seed)
+    log("real-photo calibration")
+    rc = real_calibration.run(time_interleaved)
     crit = read_criterion(args.criterion_dir)
 
     md = []
@@ -1086,6 +1106,8 @@ def main() -> int:
         rows.append([label, fmt(r), fmt(10.0 * t), fmt_time(tm)])
     md.append(table(["method", "rot RMS (°)", "T RMS (mm)", "time/call"], rows))
 
+    md += real_calibration.markdown(rc, table, fmt_time)
+
     # Targets.
     md.append("\n## Targets (issue 8), judged on the ratios of this run\n")
     rows = []
@@ -1131,6 +1153,7 @@ def main() -> int:
         rows.append([f"hand-eye (issue 9): basepose `{k}` no worse than OpenCV's best of TSAI/PARK/DANIILIDIS",
                      f"rot {fmt(he[k][0])} vs {fmt(cv_best[0])}°, T {fmt(10 * he[k][1])} vs {fmt(10 * cv_best[1])} mm",
                      verdict(ok)])
+    rows.append(real_calibration.target_row(rc, fmt_time, verdict))
     md.append(table(["target", "measured (basepose vs other)", "verdict"], rows))
     md.append(f"\n\"At least as accurate\" allows a {100 * (TIE - 1):.0f} % tie: both refiners reach the "
               "same least-squares optimum on most trials, so their RMS agree to Monte-Carlo noise.")

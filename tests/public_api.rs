@@ -71,3 +71,23 @@ fn targets_are_trait_objects() {
     assert_eq!(t.min_points(), 6);
     assert!(!t.is_planar());
 }
+
+#[test]
+fn calibration_with_principal_point_signatures() {
+    use basepose_core::calibrate::{CalibrateOptions, IntrinsicsCalibration, K_STD_NAMES, SHARED_NAMES};
+    use basepose_core::nalgebra::{Matrix3, Vector4};
+    use basepose_core::{Misfit, MISFIT_RATIO};
+    let _: fn(CalibrateOptions, bool) -> CalibrateOptions = CalibrateOptions::fix_principal_point;
+    let _: fn(&IntrinsicsCalibration) -> Vector2<f64> = IntrinsicsCalibration::principal_point;
+    let _: fn(&IntrinsicsCalibration) -> Matrix3<f64> = IntrinsicsCalibration::k_matrix;
+    let _: fn(&IntrinsicsCalibration) -> Option<Vector4<f64>> = IntrinsicsCalibration::k_std;
+    let _: fn(&IntrinsicsCalibration) -> Option<String> = IntrinsicsCalibration::warning;
+    let _: fn(&CameraEstimate) -> Option<String> = CameraEstimate::warning;
+    let _: fn(Option<f64>, Option<f64>) -> Option<Misfit> = Misfit::check;
+    // The principal point comes after the seven names it was added to.
+    assert_eq!(&SHARED_NAMES[..2], &["focal_mm", "scale"]);
+    assert_eq!(&SHARED_NAMES[7..], &["cx", "cy"]);
+    assert_eq!(K_STD_NAMES, ["fx", "fy", "cx", "cy"]);
+    assert_eq!(MISFIT_RATIO, 4.0);
+    assert!(!CalibrateOptions::default().fix_principal_point);
+}

@@ -102,6 +102,7 @@ pub fn intrinsics(
     views: &Path,
     distortion: &str,
     sigma_px: Option<f64>,
+    fix_principal_point: bool,
     format: Format,
 ) -> Result<(), Fail> {
     let cfg = Config::load(config)?;
@@ -139,6 +140,7 @@ pub fn intrinsics(
     let opts = CalibrateOptions {
         distortion: mode,
         sigma_px,
+        fix_principal_point,
         ..CalibrateOptions::default()
     };
     let c = calibrate_intrinsics(&vs, &sensor, &opts).processing(format!(
@@ -147,16 +149,27 @@ pub fn intrinsics(
         config.display()
     ))?;
     let std = c.std();
+    let k_std = c.k_std();
+    let k = c.k_matrix();
+    let pp = c.principal_point();
     match format {
         Format::Json => {
             let doc = json!({
                 "focal_mm": c.focal_mm(),
                 "scale": c.scale(),
                 "distortion": c.intrinsics.distortion.to_opencv().to_vec(),
+                "principal_point": [finite_or_null(pp.x), finite_or_null(pp.y)],
+                "K": (0..3)
+                    .map(|i| (0..3).map(|j| finite_or_null(k[(i, j)])).collect::<Vec<_>>())
+                    .collect::<Vec<_>>(),
+                "K_std": k_std.map(|s| s.iter().map(|v| finite_or_null(*v)).collect::<Vec<_>>()),
+                "K_std_names": basepose_core::calibrate::K_STD_NAMES.to_vec(),
                 "std": std.map(|s| s.iter().map(|v| finite_or_null(*v)).collect::<Vec<_>>()),
                 "parameter_names": basepose_core::calibrate::SHARED_NAMES.to_vec(),
                 "sigma_px": c.sigma_px_used,
                 "unobservable": c.unobservable,
+                "misfit": c.misfit.is_some(),
+                "warning": c.warning(),
                 "rms_px": c.rms_px,
                 "rms_px_all": c.rms_px_all,
                 "ref_from_camera": c.ref_from_camera.iter().map(pose_json).collect::<Vec<_>>(),
@@ -170,6 +183,18 @@ pub fn intrinsics(
             println!("views       {}", c.rms_px.len());
             println!("focal_mm    {:.6}  (std {})", c.focal_mm(), sd(0));
             println!("scale       {:.6}  (std {})", c.scale(), sd(1));
+            let ks = |i: usize| k_std.map_or("-".to_string(), |s| format!("{:.3}", s[i]));
+            println!(
+                "K           fx {:.3} ({}) fy {:.3} ({}) cx {:.3} ({}) cy {:.3} ({}) px (std)",
+                k[(0, 0)],
+                ks(0),
+                k[(1, 1)],
+                ks(1),
+                pp.x,
+                ks(2),
+                pp.y,
+                ks(3)
+            );
             let d = c.intrinsics.distortion;
             println!(
                 "distortion  k1 {:.4e} k2 {:.4e} p1 {:.4e} p2 {:.4e} k3 {:.4e}",
@@ -180,8 +205,8 @@ pub fn intrinsics(
                 c.rms_px_all,
                 c.rms_px.iter().map(|r| format!("{r:.3}")).collect::<Vec<_>>()
             );
-            if c.unobservable {
-                println!("warning     some shared parameter is not determined by these views");
+            if let Some(w) = c.warning() {
+                println!("warning     {w}");
             }
         }
     }

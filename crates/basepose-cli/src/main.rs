@@ -201,8 +201,8 @@ enum Command {
 
 #[derive(Debug, Subcommand)]
 enum CalibrateCommand {
-    /// One f, S (and distortion) shared by several images of the config's target, with
-    /// a pose per image.
+    /// One f, S, principal point (and distortion) shared by several images of the
+    /// config's target, with a pose per image.
     Intrinsics {
         /// Config file with [camera] and [target].
         #[arg(long)]
@@ -216,6 +216,10 @@ enum CalibrateCommand {
         /// Pixel noise sigma for the covariance (default: from the residual).
         #[arg(long)]
         sigma_px: Option<f64>,
+        /// Hold the principal point at [camera]'s centre instead of estimating it (one
+        /// view, or a few similar ones, cannot determine it).
+        #[arg(long)]
+        fix_principal_point: bool,
         /// Output format.
         #[arg(long, value_enum, default_value = "human")]
         format: Format,
@@ -290,8 +294,9 @@ fn run(cli: Cli) -> Result<(), Fail> {
                 views,
                 distortion,
                 sigma_px,
+                fix_principal_point,
                 format,
-            } => calibrate::intrinsics(&config, &views, &distortion, sigma_px, format),
+            } => calibrate::intrinsics(&config, &views, &distortion, sigma_px, fix_principal_point, format),
             CalibrateCommand::HandEye { poses, method, format } => calibrate::hand_eye(&poses, &method, format),
         },
         Command::Fk {

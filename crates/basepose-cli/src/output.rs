@@ -114,6 +114,8 @@ pub fn estimate_json(est: &CameraEstimate, units: &Lengths) -> Value {
             "poorly_determined": o.poorly_determined,
         },
         "covariance": est.covariance.as_ref().map(mat_rows),
+        "misfit": est.misfit.is_some(),
+        "warning": est.warning(),
     })
 }
 
@@ -178,6 +180,9 @@ pub fn estimate_table(est: &CameraEstimate, units: &Lengths) -> String {
     }
     if est.unobservable {
         s += "warning           some direction is not determined by this view (huge variance)\n";
+    }
+    if let Some(w) = est.warning() {
+        s += &format!("warning           {w}\n");
     }
     s
 }

@@ -817,6 +817,7 @@ fn calibrate_intrinsics_from_views_json() {
         "examples/paper.toml",
         "--views",
         f.to_str().unwrap(),
+        "--fix-principal-point",
         "--format",
         "json",
     ]);
@@ -824,6 +825,10 @@ fn calibrate_intrinsics_from_views_json() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON document");
     let focal = v["focal_mm"].as_f64().unwrap();
     assert!((focal - 17.5).abs() < 0.0175, "f = {focal}");
+    // One view: the principal point is held at the config's centre, its std zero.
+    assert_eq!(v["principal_point"], serde_json::json!([384.0, 247.0]));
+    assert_eq!(v["K_std"][2], serde_json::json!(0.0));
+    assert_eq!(v["K"][0][2], serde_json::json!(384.0));
     assert_eq!(v["rms_px"].as_array().unwrap().len(), 1);
     let short = tmp(
         "views_short.json",

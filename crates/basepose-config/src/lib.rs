@@ -3,6 +3,7 @@
 //! unknown keys are errors that name the key and the file. Reading the config file and an
 //! `[arm] urdf` file is the only I/O here.
 
+pub mod camera;
 pub mod camera_file;
 
 use std::path::{Path, PathBuf};
@@ -131,14 +132,21 @@ pub struct NoiseConfig {
 }
 
 /// `[camera]`: the sensor form (width, height, dx, dy, optional cx, cy) and optional
-/// intrinsics (focal_mm, scale or an OpenCV K) and distortion.
+/// intrinsics (focal_mm, scale or an OpenCV K) and distortion, or a calibration `file`
+/// with K and the distortion.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CameraConfig {
-    /// Image width in pixels.
-    pub width: u32,
-    /// Image height in pixels.
-    pub height: u32,
+    /// A calibration file (ROS camera_info YAML, OpenCV FileStorage YAML or XML), relative
+    /// to the config file: K, distortion and image size come from it (so `K`, `cx`, `cy`,
+    /// `focal_mm`, `scale` and `distortion` must not be given); `dx`, `dy` are still
+    /// needed, since the files carry no pixel pitch. After loading, the fields below hold
+    /// the file's values.
+    pub file: Option<PathBuf>,
+    /// Image width in pixels (optional with a `file` that gives it).
+    pub width: Option<u32>,
+    /// Image height in pixels (optional with a `file` that gives it).
+    pub height: Option<u32>,
     /// Horizontal pixel pitch, mm per pixel.
     pub dx: f64,
     /// Vertical pixel pitch, mm per pixel.
@@ -239,8 +247,53 @@ impl Config {
             toml::from_str(text)
                 .map_err(|e| cfg_error(format!("config {}: {}", source.display(), one_line(&e.to_string()))))?
         };
+        let mut cfg = cfg;
+        cfg.resolve_camera_file(source)?;
         cfg.validate(source)?;
         Ok(cfg)
+    }
+
+    /// Reads `[camera] file` (relative to the config's folder) into K, distortion and the
+    /// image size.
+    fn resolve_camera_file(&mut self, source: &Path) -> Result<()> {
+        let c = &mut self.camera;
+        let Some(file) = c.file.as_mut() else {
+            return Ok(());
+        };
+        let ctx = format!("config {}: camera.file", source.display());
+        for (name, given) in [
+            ("K", c.k.is_some()),
+            ("cx", c.cx.is_some()),
+            ("cy", c.cy.is_some()),
+            ("focal_mm", c.focal_mm.is_some()),
+            ("scale", c.scale.is_some()),
+            ("distortion", c.distortion.is_some()),
+        ] {
+            if given {
+                return Err(cfg_error(format!(
+                    "{ctx}: camera.{name} is given too; the file gives K and the distortion (remove one)"
+                )));
+            }
+        }
+        if file.is_relative() {
+            *file = source.parent().unwrap_or(Path::new(".")).join(&*file);
+        }
+        let size = match (c.width, c.height) {
+            (Some(w), Some(h)) => Some((w, h)),
+            (None, None) => None,
+            _ => {
+                return Err(cfg_error(format!(
+                    "{ctx}: give both camera.width and camera.height, or neither"
+                )))
+            }
+        };
+        let cam = camera::Camera::load(file, c.dx, c.dy, size).usage(&ctx)?;
+        let k = cam.intrinsics.k_matrix(&cam.sensor);
+        c.k = Some([0, 1, 2].map(|i| [0, 1, 2].map(|j| k[(i, j)])));
+        c.distortion = Some(cam.intrinsics.distortion.to_opencv().to_vec());
+        c.width = Some(cam.sensor.width);
+        c.height = Some(cam.sensor.height);
+        Ok(())
     }
 
     fn validate(&self, path: &Path) -> Result<()> {
@@ -266,10 +319,11 @@ impl Config {
     /// The sensor, with K's principal point when a K is given.
     pub fn sensor(&self) -> Result<Sensor> {
         let c = &self.camera;
-        let base = Sensor::new(c.width, c.height, c.dx, c.dy)?;
+        let (width, height) = self.image_size()?;
+        let base = Sensor::new(width, height, c.dx, c.dy)?;
         let s = Sensor::with_centre(
-            c.width,
-            c.height,
+            width,
+            height,
             c.dx,
             c.dy,
             c.cx.unwrap_or(base.cx),
@@ -313,7 +367,18 @@ impl Config {
 
     fn sensor_without_k(&self) -> Result<Sensor> {
         let c = &self.camera;
-        Sensor::new(c.width, c.height, c.dx, c.dy)
+        let (width, height) = self.image_size()?;
+        Sensor::new(width, height, c.dx, c.dy)
+    }
+
+    /// `(width, height)` of `[camera]`; an error naming the one missing.
+    fn image_size(&self) -> Result<(u32, u32)> {
+        let c = &self.camera;
+        let missing = |f: &str| cfg_error(format!("camera.{f}: missing (give it, or a camera.file that has it)"));
+        Ok((
+            c.width.ok_or_else(|| missing("width"))?,
+            c.height.ok_or_else(|| missing("height"))?,
+        ))
     }
 
     /// The target points as vectors (in the target's unit).

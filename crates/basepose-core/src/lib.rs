@@ -94,7 +94,7 @@ pub use camera::{Distortion, Intrinsics, Sensor};
 pub use crlb::{crlb, PrecisionSummary};
 pub use error::{Error, ErrorKind, Result};
 pub use locate::{Location, Locator};
-pub use solve::estimate::{Observability, MAX_POINTS, MIN_POINTS};
+pub use solve::estimate::{Misfit, Observability, MAX_POINTS, MIN_POINTS, MISFIT_RATIO};
 pub use target::{DetectContext, HexagonTarget, ObservationDetail, Target, TargetObservation};
 
 /// The linear algebra crate of every signature, re-exported so that users need not match its

@@ -585,6 +585,7 @@ pub fn multiview(data: &[u8]) {
         } else {
             NormalSolver::Schur
         },
+        fix_principal_point: flags & 4 != 0,
     };
     if let Ok(c) = calibrate_intrinsics(&calib_views, &sensor, &options) {
         let i = &c.intrinsics;
@@ -607,6 +608,14 @@ pub fn multiview(data: &[u8]) {
         }
         if let Some(std) = c.std() {
             assert!(std.iter().all(|v| !v.is_nan()), "calibrate_intrinsics: NaN std {std:?}");
+        }
+        let pp = c.principal_point();
+        assert!(
+            finite([pp.x, pp.y]),
+            "calibrate_intrinsics: non-finite principal point {pp:?}"
+        );
+        if let Some(s) = c.k_std() {
+            assert!(s.iter().all(|v| !v.is_nan()), "calibrate_intrinsics: NaN K std {s:?}");
         }
     }
 

@@ -1,8 +1,9 @@
 //! Bindings of `basepose_core::calibrate` and `basepose_core::handeye`: multi-image
 //! intrinsics calibration and eye-in-hand calibration AX = XB.
 
-use basepose_core::calibrate::{self, CalibrateOptions, CalibrationView, IntrinsicsCalibration, SHARED_NAMES};
-use basepose_core::camera::Sensor;
+use basepose_core::calibrate::{
+    self, CalibrateOptions, CalibrationView, IntrinsicsCalibration, K_STD_NAMES, SHARED_NAMES,
+};
 use basepose_core::handeye::{self, HandEyeMethod, HandEyeOptions};
 use basepose_core::refine::{DistortionMode, LmOptions};
 use basepose_core::Pose;
@@ -20,7 +21,6 @@ use crate::refine::PyDistortionModel;
 #[derive(Debug)]
 pub struct PyIntrinsicsCalibration {
     inner: IntrinsicsCalibration,
-    sensor: Sensor,
 }
 
 #[pymethods]
@@ -40,10 +40,34 @@ impl PyIntrinsicsCalibration {
     fn distortion<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
         to_array1(py, &self.inner.intrinsics.distortion.to_opencv())
     }
-    /// The pinhole matrix K (3x3) on the sensor.
+    /// The pinhole matrix K (3x3) with the estimated principal point.
     #[getter(K)]
     fn k<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray2<f64>> {
-        to_array(py, &self.inner.intrinsics.k_matrix(&self.sensor))
+        to_array(py, &self.inner.k_matrix())
+    }
+    /// Standard deviations (4,) of (fx, fy, cx, cy) of K in pixels (`K_std_names`); zero
+    /// for what was held fixed; None without a covariance.
+    #[getter(K_std)]
+    fn k_std<'py>(&self, py: Python<'py>) -> Option<Bound<'py, numpy::PyArray1<f64>>> {
+        self.inner.k_std().map(|s| to_array1(py, s.as_slice()))
+    }
+    /// Names of the entries of `K_std`: fx, fy, cx, cy.
+    #[getter(K_std_names)]
+    fn k_std_names(&self) -> Vec<&'static str> {
+        K_STD_NAMES.to_vec()
+    }
+    /// The principal point (cx, cy) in pixels, shape (2,).
+    #[getter]
+    fn principal_point<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
+        let c = self.inner.principal_point();
+        to_array1(py, &[c.x, c.y])
+    }
+    /// The input sensor with its centre at the estimated principal point.
+    #[getter]
+    fn sensor(&self) -> PySensor {
+        PySensor {
+            inner: self.inner.sensor,
+        }
     }
     /// The camera pose ref_from_camera (4x4) of each view, in input order.
     #[getter]
@@ -64,13 +88,13 @@ impl PyIntrinsicsCalibration {
     fn rms_px_all(&self) -> f64 {
         self.inner.rms_px_all
     }
-    /// Covariance (7x7) of (focal_mm, scale, k1, k2, p1, p2, k3) (`parameter_names`);
+    /// Covariance (9x9) of (focal_mm, scale, k1, k2, p1, p2, k3, cx, cy) (`parameter_names`);
     /// zero rows for parameters held fixed; None without degrees of freedom for sigma.
     #[getter]
     fn covariance<'py>(&self, py: Python<'py>) -> Option<Bound<'py, numpy::PyArray2<f64>>> {
         self.inner.covariance.as_ref().map(|c| to_array(py, c))
     }
-    /// Standard deviations (7,) of the shared parameters; None without a covariance.
+    /// Standard deviations (9,) of the shared parameters; None without a covariance.
     #[getter]
     fn std<'py>(&self, py: Python<'py>) -> Option<Bound<'py, numpy::PyArray1<f64>>> {
         self.inner.std().map(|s| to_array1(py, s.as_slice()))
@@ -89,6 +113,17 @@ impl PyIntrinsicsCalibration {
     #[getter]
     fn unobservable(&self) -> bool {
         self.inner.unobservable
+    }
+    /// True when the residual sigma exceeds 4x the given sigma_px (a model misfit): the
+    /// covariance then uses the residual's sigma.
+    #[getter]
+    fn misfit(&self) -> bool {
+        self.inner.misfit.is_some()
+    }
+    /// The warning text (a misfit, or an unobservable direction), None without one.
+    #[getter]
+    fn warning(&self) -> Option<String> {
+        self.inner.warning()
     }
     /// Indices of the views whose own estimate failed (they still took part).
     #[getter]
@@ -109,9 +144,11 @@ impl PyIntrinsicsCalibration {
 
     fn __repr__(&self) -> String {
         format!(
-            "IntrinsicsCalibration(focal_mm={:.6}, scale={:.6}, views={}, rms_px_all={:.3e})",
+            "IntrinsicsCalibration(focal_mm={:.6}, scale={:.6}, principal_point=({:.3}, {:.3}), views={}, rms_px_all={:.3e})",
             self.inner.focal_mm(),
             self.inner.scale(),
+            self.inner.sensor.cx,
+            self.inner.sensor.cy,
             self.inner.rms_px.len(),
             self.inner.rms_px_all
         )
@@ -139,9 +176,11 @@ fn distortion_mode(obj: Option<&Bound<'_, PyAny>>) -> PyResult<DistortionMode> {
 /// least 6 points). `distortion`: None (no distortion), 5 OpenCV coefficients (held
 /// fixed), or "radial" / "radial+tangential" / "full" to estimate k1, k2 / + p1, p2 /
 /// + k3. `sigma_px`: the pixel noise for the covariance (default: from the residual).
-/// A bad view raises with its index ("views row 3: ...").
+/// The principal point is estimated (starting at the sensor's centre) unless
+/// `fix_principal_point=True` holds it there. A bad view raises with its index
+/// ("views row 3: ...").
 #[pyfunction]
-#[pyo3(signature = (views, sensor, *, distortion=None, sigma_px=None, max_iterations=None))]
+#[pyo3(signature = (views, sensor, *, distortion=None, sigma_px=None, max_iterations=None, fix_principal_point=false))]
 fn calibrate_intrinsics(
     py: Python<'_>,
     views: &Bound<'_, PyAny>,
@@ -149,6 +188,7 @@ fn calibrate_intrinsics(
     distortion: Option<&Bound<'_, PyAny>>,
     sigma_px: Option<f64>,
     max_iterations: Option<usize>,
+    fix_principal_point: bool,
 ) -> PyResult<PyIntrinsicsCalibration> {
     let seq = views
         .cast::<PySequence>()
@@ -179,11 +219,12 @@ fn calibrate_intrinsics(
         distortion: distortion_mode(distortion)?,
         sigma_px,
         lm,
+        fix_principal_point,
         ..CalibrateOptions::default()
     };
     let s = sensor.inner;
     let inner = py.detach(|| calibrate::calibrate_intrinsics(&vs, &s, &opts)).py_err()?;
-    Ok(PyIntrinsicsCalibration { inner, sensor: s })
+    Ok(PyIntrinsicsCalibration { inner })
 }
 
 /// A list of 4x4 poses, each named by its index.

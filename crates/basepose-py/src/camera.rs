@@ -219,6 +219,17 @@ impl PyCameraEstimate {
     fn sigma_px(&self) -> Option<f64> {
         self.inner.sigma_px_used
     }
+    /// True when the residual sigma exceeds 4x the given sigma_px (a model misfit): the
+    /// covariance then uses the residual's sigma and excludes the systematic error.
+    #[getter]
+    fn misfit(&self) -> bool {
+        self.inner.misfit.is_some()
+    }
+    /// The warning text of a misfit (with both sigmas), None without one.
+    #[getter]
+    fn warning(&self) -> Option<String> {
+        self.inner.warning()
+    }
     /// The refinement report (iterations, initial_cost, final_cost, stop, start,
     /// starts_refined) as a dict; None for the linear solver.
     #[getter]

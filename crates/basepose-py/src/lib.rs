@@ -17,6 +17,7 @@
 
 mod calibrate;
 mod camera;
+mod camera_file;
 mod choice;
 mod convert;
 mod errors;
@@ -39,6 +40,7 @@ fn _basepose(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     errors::register(m)?;
     camera::register(m)?;
+    camera_file::register(m)?;
     calibrate::register(m)?;
     lines::register(m)?;
     locate::register(m)?;

@@ -84,6 +84,55 @@ pub struct Observability {
     pub poorly_determined: bool,
 }
 
+/// Residual σ above this multiple of the caller's `sigma_px` is a model misfit: the model
+/// does not explain the pixels to the stated noise (a wrong minimum, outliers, a lens or
+/// target the model lacks). A reduced χ² of 16 has probability below 1e-12 on 4 degrees
+/// of freedom, so noise alone does not reach it.
+pub const MISFIT_RATIO: f64 = 4.0;
+
+/// A fit whose residual contradicts the stated pixel noise (see [`MISFIT_RATIO`]): the
+/// covariance is then scaled by the residual's σ instead of the stated one, and even so
+/// it describes the noise only, not the systematic error that the large residual shows.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub struct Misfit {
+    /// The σ the caller stated (px).
+    pub stated_sigma_px: f64,
+    /// The residual's σ, `√(Σ‖r‖² / (2N − p))` (px).
+    pub residual_sigma_px: f64,
+}
+
+impl Misfit {
+    /// The misfit when the residual σ exceeds [`MISFIT_RATIO`] times the stated one.
+    pub fn check(stated_sigma_px: Option<f64>, residual_sigma_px: Option<f64>) -> Option<Self> {
+        match (stated_sigma_px, residual_sigma_px) {
+            (Some(s), Some(r)) if r > MISFIT_RATIO * s => Some(Self {
+                stated_sigma_px: s,
+                residual_sigma_px: r,
+            }),
+            _ => None,
+        }
+    }
+    /// Residual σ over stated σ.
+    pub fn ratio(&self) -> f64 {
+        self.residual_sigma_px / self.stated_sigma_px
+    }
+}
+
+impl std::fmt::Display for Misfit {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "model misfit: the residual sigma {:.3} px is {:.1}x the stated sigma_px {:.3} px (limit {MISFIT_RATIO}x); \
+             the covariance uses the residual's sigma and still excludes the systematic error behind it \
+             (outliers, a wrong minimum, lens or target not as modelled)",
+            self.residual_sigma_px,
+            self.ratio(),
+            self.stated_sigma_px
+        )
+    }
+}
+
 /// A camera estimate: intrinsics, pose and how good they are.
 #[derive(Debug, Clone, PartialEq)]
 #[non_exhaustive]
@@ -124,6 +173,9 @@ pub struct CameraEstimate {
     pub unobservable: bool,
     /// The Levenberg-Marquardt report of the winning start; `None` for the linear solver.
     pub report: Option<crate::solve::refine::LmReport>,
+    /// Set when the residual contradicts the given `sigma_px` (see [`Misfit`]); `None`
+    /// when it does not, or no `sigma_px` was given.
+    pub misfit: Option<Misfit>,
 }
 
 impl CameraEstimate {
@@ -151,6 +203,10 @@ impl CameraEstimate {
         self.covariance
             .as_ref()
             .map(|c| c.fixed_view::<6, 6>(2, 2).into_owned())
+    }
+    /// The warning to show with this estimate, `None` when there is none: the model misfit.
+    pub fn warning(&self) -> Option<String> {
+        self.misfit.map(|m| m.to_string())
     }
 }
 

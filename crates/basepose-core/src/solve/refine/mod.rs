@@ -78,23 +78,23 @@ pub(crate) use crate::optim::covariance::{estimated_indices, unit_covariance};
 pub(crate) use crate::optim::lm::{lm_minimise, Damping, LeastSquares, LmCore};
 pub use crate::optim::lm::{LmOptions, StopReason};
 pub use crate::optim::loss::RobustLoss;
-pub use crate::solve::estimate::{LmReport, StartKind};
+pub use crate::solve::estimate::{LmReport, Misfit, StartKind, MISFIT_RATIO};
 use crate::solve::lines::{
     linear_solution, observability_from_normal, validate_correspondences_min, validate_for_lines, Axes, CameraEstimate,
     LineMethod, LineOptions,
 };
-use crate::solve::pnp::{
-    dlt_with_axes, homography_with_axes, normalised, pose_candidates, PoseStart, DLT_MIN_RELIEF, MIN_POSE_POINTS,
-};
+use crate::solve::pnp::{dlt_with_axes, homography_with_axes, normalised, DLT_MIN_RELIEF, MIN_POSE_POINTS};
 
 mod camera_lsq;
 mod chart;
 mod flip;
+mod starts;
 
 use camera_lsq::*;
 use chart::*;
 pub use flip::planar_flip;
 use flip::planar_flip_with_axes;
+use starts::{focal_scan_start, provisional_undistortion};
 
 /// Names of the 13 model parameters, in the order of covariances and masks.
 pub const PARAMETER_NAMES: [&str; FULL_PARAMETERS] = [
@@ -286,11 +286,6 @@ fn multi_start(
     }
 }
 
-/// Residual σ (`√(Σ‖r‖²/(2N − p))`) above this multiple of the given `sigma_px` marks a
-/// misfit; the covariance then uses the residual's σ. A reduced χ² of 16 has probability
-/// below 1e-12 on 4 degrees of freedom.
-const MISFIT_RATIO: f64 = 4.0;
-
 /// Relative likelihood below which a rival pose adds nothing to the covariance.
 const AMBIGUITY_MIN_WEIGHT: f64 = 1e-12;
 
@@ -386,10 +381,11 @@ fn finish(
     let residual_sigma = (dof > 0).then(|| (ss / dof as f64).sqrt());
     // A given σ that the residual contradicts (a wrong minimum, outliers) would make a
     // confident covariance of a misfit: the residual's σ is used instead.
-    let sigma = match (options.sigma_px, residual_sigma) {
-        (Some(s), Some(r)) if r > MISFIT_RATIO * s => Some(r),
-        (Some(s), _) => Some(s),
-        (None, r) => r,
+    let misfit = Misfit::check(options.sigma_px, residual_sigma);
+    let sigma = match (misfit, options.sigma_px) {
+        (Some(m), _) => Some(m.residual_sigma_px),
+        (None, Some(s)) => Some(s),
+        (None, None) => residual_sigma,
     };
     let (unit, unobservable) = unit_covariance(&jtj, &estimated);
     let (idx, p) = estimated_indices(&estimated);
@@ -434,6 +430,7 @@ fn finish(
             start: won.start,
             starts_refined: refined,
         }),
+        misfit,
     })
 }
 
@@ -518,25 +515,29 @@ pub fn estimate_camera(
             }
         }
     } else {
-        // Pixels for the linear solver: undistorted when the distortion is given.
-        let undist;
-        let lin_pixels: &[Vector2<f64>] = if dist.is_zero() {
-            pixels
+        // Pixels for the linear solver: undistorted when the distortion is given, at a
+        // provisional f, S from the distorted pixels. When that fails (no linear solution,
+        // or a provisional f so far off that the undistortion leaves the lens model's
+        // invertible range) the linear starts are skipped and the focal scan below runs.
+        let lin_pixels: Option<Vec<Vector2<f64>>> = if dist.is_zero() {
+            Some(pixels.to_vec())
         } else {
-            let first = linear_solution(object_points, &axes, pixels, sensor, &options.line)?;
-            let approx = Intrinsics::new(
-                options.focal_mm.unwrap_or(first.intrinsics.focal_mm),
-                options.scale.unwrap_or(first.intrinsics.scale),
-            )?
-            .with_distortion(dist);
-            undist = undistort_pixels(sensor, &approx, pixels)?;
-            &undist
+            match provisional_undistortion(object_points, &axes, pixels, sensor, options, &dist) {
+                Ok(u) => Some(u),
+                Err(e) => {
+                    first_err = Some(e);
+                    None
+                }
+            }
         };
         let mut planar_done = false;
         for (kind, m) in [
             (StartKind::Linear, options.line.method),
             (StartKind::Planar, LineMethod::Planar),
         ] {
+            let Some(lin_pixels) = lin_pixels.as_deref() else {
+                break;
+            };
             if m == LineMethod::Planar && planar_done {
                 continue;
             }
@@ -571,50 +572,25 @@ pub fn estimate_camera(
             }
         }
     }
+    // Without a linear start the pose-only starts still work (with S = 1 if free), e.g.
+    // near the critical configuration where the line solver has no solution, or with a
+    // given distortion the provisional f could not undo.
+    let mut scanned = false;
     if starts.is_empty() {
-        // The pose-only starts still work (with S = 1 if free), e.g. near the critical
-        // configuration where the line solver has no solution.
-        // Without f, scan focal lengths (vertical field of view from ~160° down to ~3°)
-        // and keep the best-reprojecting pose start: a rare fallback for noisy data where
-        // the linear solution has a point behind the camera.
-        let focals: Vec<f64> = match options.focal_mm {
-            Some(f) => vec![f],
-            None => (0..16)
-                .map(|k| 0.1 * 1.5f64.powi(k) * f64::from(sensor.height) * sensor.dy)
-                .collect(),
-        };
-        let mut best: Option<(f64, StartKind, State)> = None;
-        for f in focals {
-            let ideal = Intrinsics::new(f, options.scale.unwrap_or(1.0))?;
-            let intr = ideal.with_distortion(dist);
-            let Ok(und) = undistort_pixels(sensor, &intr, pixels) else {
-                continue;
-            };
-            let Ok(c) = pose_candidates(object_points, &axes, &und, sensor, &ideal) else {
-                continue;
-            };
-            for (kind, pose) in c {
-                let kind = match kind {
-                    PoseStart::Homography => StartKind::Homography,
-                    PoseStart::Dlt => StartKind::Dlt,
-                };
-                let st = State { intr, pose };
-                if let Some(cost) = reprojection_cost(sensor, &intr, &pose, object_points, pixels) {
-                    if best.as_ref().is_none_or(|(b, _, _)| cost < *b) {
-                        best = Some((cost, kind, st));
-                    }
-                }
-            }
-        }
-        if let Some((_, kind, st)) = best {
-            starts.push((kind, st));
-        }
+        scanned = true;
+        starts.extend(focal_scan_start(object_points, &axes, pixels, sensor, options, &dist)?);
     }
     if starts.is_empty() {
-        return Err(first_err.unwrap_or(Error::Degenerate {
-            what: "estimate_camera",
-            reason: "no linear start".into(),
-        }));
+        return Err(match first_err {
+            Some(e) => Error::Degenerate {
+                what: "estimate_camera",
+                reason: format!("no start: every linear start failed ({e}), and so did the focal-length scan"),
+            },
+            None => Error::Degenerate {
+                what: "estimate_camera",
+                reason: "no linear start".into(),
+            },
+        });
     }
     let prob = Problem {
         points: object_points,
@@ -622,11 +598,23 @@ pub fn estimate_camera(
         sensor: *sensor,
         loss: options.lm.loss,
     };
-    let fallback = || match (dlt_rays, dlt_intr) {
-        (Some(rays), Some(intr)) => dlt_with_axes(object_points, &axes, &rays)
-            .map(|pose| vec![(StartKind::Dlt, State { intr, pose })])
-            .unwrap_or_default(),
-        _ => Vec::new(),
+    // Fallbacks, refined only when the starts leave no plausible fit: the calibrated DLT
+    // (known intrinsics), and with a given distortion and f free the focal scan (the
+    // provisional f behind the linear starts may have been far off).
+    let scan_fallback = !scanned && !dist.is_zero() && options.focal_mm.is_none();
+    let fallback = || {
+        let mut extra = match (dlt_rays, dlt_intr) {
+            (Some(rays), Some(intr)) => dlt_with_axes(object_points, &axes, &rays)
+                .map(|pose| vec![(StartKind::Dlt, State { intr, pose })])
+                .unwrap_or_default(),
+            _ => Vec::new(),
+        };
+        if scan_fallback {
+            if let Ok(Some(s)) = focal_scan_start(object_points, &axes, pixels, sensor, options, &dist) {
+                extra.push(s);
+            }
+        }
+        extra
     };
     let (won, refined, minima) = multi_start(&prob, &free, starts, fallback, &axes, &options.lm, options.sigma_px)?;
     // Rivals of the winner: the other converged minima and its own planar flip (not
