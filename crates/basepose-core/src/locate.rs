@@ -56,7 +56,8 @@ pub struct Locator {
 }
 
 /// The result of [`Locator::locate`].
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub struct Location {
     /// The base pose `ref_from_base`.

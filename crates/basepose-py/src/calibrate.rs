@@ -11,13 +11,13 @@ use pyo3::types::{PyDict, PySequence};
 
 use crate::camera::{distortion_arg, PySensor};
 use crate::choice::py_choice;
-use crate::convert::{finite, points2, points3, pose as pose_arg, to_array, to_array1};
+use crate::convert::{alias, finite, points2, points3, pose as pose_arg, to_array, to_array1};
 use crate::errors::{invalid, IntoPy};
 use crate::refine::PyDistortionModel;
 
 /// The shared intrinsics of several views of known targets, with a pose per view.
-#[pyclass(name = "IntrinsicsCalibration", module = "basepose", frozen)]
-#[derive(Debug)]
+#[pyclass(name = "IntrinsicsCalibration", module = "basepose", frozen, eq)]
+#[derive(Debug, PartialEq)]
 pub struct PyIntrinsicsCalibration {
     inner: IntrinsicsCalibration,
     sensor: Sensor,
@@ -45,9 +45,16 @@ impl PyIntrinsicsCalibration {
     fn k<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray2<f64>> {
         to_array(py, &self.inner.intrinsics.k_matrix(&self.sensor))
     }
-    /// The camera pose ref_from_camera (4x4) of each view, in input order.
+    /// The camera pose ref_from_camera (4x4) of each view, in input order; the same as
+    /// `ref_from_cameras`.
     #[getter]
     fn poses<'py>(&self, py: Python<'py>) -> Vec<Bound<'py, numpy::PyArray2<f64>>> {
+        self.ref_from_cameras(py)
+    }
+    /// ref_from_camera (4x4) of each view, in input order (the frame-named form of
+    /// `poses`).
+    #[getter]
+    fn ref_from_cameras<'py>(&self, py: Python<'py>) -> Vec<Bound<'py, numpy::PyArray2<f64>>> {
         self.inner
             .ref_from_camera
             .iter()
@@ -109,12 +116,58 @@ impl PyIntrinsicsCalibration {
 
     fn __repr__(&self) -> String {
         format!(
-            "IntrinsicsCalibration(focal_mm={:.6}, scale={:.6}, views={}, rms_px_all={:.3e})",
+            "IntrinsicsCalibration(focal_mm={:.4} mm, scale={:.5}, views={}, rms_px_all={:.3} px{})",
             self.inner.focal_mm(),
             self.inner.scale(),
             self.inner.rms_px.len(),
-            self.inner.rms_px_all
+            self.inner.rms_px_all,
+            if self.inner.unobservable { ", unobservable" } else { "" }
         )
+    }
+
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        crate::state::reduce(py, "IntrinsicsCalibration", &(&self.inner, &self.sensor))
+    }
+
+    /// The calibration as a JSON-ready dict: focal_mm, scale, distortion, K,
+    /// ref_from_cameras, rms_px (per view), rms_px_all, covariance, std, parameter_names,
+    /// sigma_px, unobservable, failed_starts, report.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        use crate::state::rows;
+        let c = &self.inner;
+        let d = PyDict::new(py);
+        d.set_item("focal_mm", c.focal_mm())?;
+        d.set_item("scale", c.scale())?;
+        d.set_item("distortion", c.intrinsics.distortion.to_opencv().to_vec())?;
+        d.set_item("K", rows(py, &c.intrinsics.k_matrix(&self.sensor))?)?;
+        let poses = c
+            .ref_from_camera
+            .iter()
+            .map(|p| rows(py, &p.to_matrix()))
+            .collect::<PyResult<Vec<_>>>()?;
+        d.set_item("ref_from_cameras", poses)?;
+        d.set_item("rms_px", c.rms_px.clone())?;
+        d.set_item("rms_px_all", c.rms_px_all)?;
+        match &c.covariance {
+            Some(m) => d.set_item("covariance", rows(py, m)?)?,
+            None => d.set_item("covariance", py.None())?,
+        }
+        d.set_item("std", c.std().map(|s| s.as_slice().to_vec()))?;
+        d.set_item("parameter_names", SHARED_NAMES.to_vec())?;
+        d.set_item("sigma_px", c.sigma_px_used)?;
+        d.set_item("unobservable", c.unobservable)?;
+        d.set_item("failed_starts", c.failed_starts.clone())?;
+        d.set_item("report", self.report(py)?)?;
+        d.set_item("sensor", crate::camera::sensor_dict(py, &self.sensor)?)?;
+        Ok(d)
+    }
+}
+
+impl PyIntrinsicsCalibration {
+    /// The object a pickle of `IntrinsicsCalibration` holds.
+    pub fn from_state(state: &[u8]) -> PyResult<Self> {
+        let (inner, sensor) = crate::state::decode("IntrinsicsCalibration", state)?;
+        Ok(Self { inner, sensor })
     }
 }
 
@@ -209,9 +262,9 @@ py_choice! {
 }
 
 /// Eye-in-hand calibration AX = XB with the base standing still and the target fixed:
-/// hand_from_camera (4x4) from equal-length lists of 4x4 `base_to_hand` (base_from_hand,
-/// forward kinematics) and `camera_poses` (ref_from_camera, camera estimates), using all
-/// pairs of views. `method`: a `HandEyeMethod` or its name, "tsai" (default; Tsai-Lenz
+/// hand_from_camera (4x4) from equal-length lists of 4x4 `base_from_hand` (forward
+/// kinematics; older name `base_to_hand`) and `ref_from_camera` (camera estimates; older
+/// name `camera_poses`), using all pairs of views. `method`: a `HandEyeMethod` or its name, "tsai" (default; Tsai-Lenz
 /// 1989), "park" (Park-Martin 1994) or
 /// "refined" (without pixels: a joint nonlinear least squares of hand_from_camera and the
 /// fixed ref_from_base on every view's camera-pose residual, rotation and translation
@@ -219,16 +272,22 @@ py_choice! {
 /// views when the motions turn by less than 1 degree or about one axis only.
 /// `full_output=True` returns a dict with the transform and the diagnostics instead.
 #[pyfunction]
-#[pyo3(signature = (base_to_hand, camera_poses, method=None, *, full_output=false))]
+#[pyo3(signature = (base_to_hand=None, camera_poses=None, method=None, *, base_from_hand=None,
+    ref_from_camera=None, full_output=false))]
+#[allow(clippy::too_many_arguments)]
 fn calibrate_hand_eye<'py>(
     py: Python<'py>,
-    base_to_hand: &Bound<'py, PyAny>,
-    camera_poses: &Bound<'py, PyAny>,
+    base_to_hand: Option<&Bound<'py, PyAny>>,
+    camera_poses: Option<&Bound<'py, PyAny>>,
     method: Option<&Bound<'py, PyAny>>,
+    base_from_hand: Option<&Bound<'py, PyAny>>,
+    ref_from_camera: Option<&Bound<'py, PyAny>>,
     full_output: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let a = pose_list(base_to_hand, "base_to_hand")?;
-    let c = pose_list(camera_poses, "camera_poses")?;
+    let (name, obj) = alias(("base_from_hand", base_from_hand), ("base_to_hand", base_to_hand))?;
+    let a = pose_list(obj, name)?;
+    let (name, obj) = alias(("ref_from_camera", ref_from_camera), ("camera_poses", camera_poses))?;
+    let c = pose_list(obj, name)?;
     let m = match PyHandEyeMethod::from_opt(method, "method", PyHandEyeMethod::Tsai)? {
         PyHandEyeMethod::Tsai => HandEyeMethod::TsaiLenz,
         PyHandEyeMethod::Park => HandEyeMethod::ParkMartin,

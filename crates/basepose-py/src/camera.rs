@@ -5,6 +5,7 @@ use basepose_core::camera::{self, Distortion, Intrinsics};
 use basepose_core::lines::CameraEstimate as CoreEstimate;
 use numpy::PyArray2;
 use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
 
 use crate::convert::{mat3, points2_to_array, points3, pose, to_array, to_array1, vector};
 use crate::errors::IntoPy;
@@ -94,6 +95,30 @@ impl PySensor {
             s.width, s.height, s.dx, s.dy, s.cx, s.cy
         )
     }
+
+    /// Pickles as the constructor call `Sensor(width, height, dx, dy, cx, cy)`.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
+        let s = slf.get().inner;
+        let args = (s.width, s.height, s.dx, s.dy, s.cx, s.cy).into_pyobject(slf.py())?;
+        PyTuple::new(slf.py(), [slf.as_any().get_type().into_any(), args.into_any()])
+    }
+
+    /// The fields as a JSON-ready dict: width, height (px), dx, dy (mm/px), cx, cy (px).
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        sensor_dict(py, &self.inner)
+    }
+}
+
+/// A sensor as a JSON-ready dict (the keys of the `Sensor` constructor).
+pub fn sensor_dict<'py>(py: Python<'py>, s: &camera::Sensor) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("width", s.width)?;
+    d.set_item("height", s.height)?;
+    d.set_item("dx", s.dx)?;
+    d.set_item("dy", s.dy)?;
+    d.set_item("cx", s.cx)?;
+    d.set_item("cy", s.cy)?;
+    Ok(d)
 }
 
 /// Reads an optional distortion argument: None or up to 5 OpenCV coefficients.
@@ -144,8 +169,8 @@ fn project_points<'py>(
 /// A camera estimate: focal length (mm), scale factor S, pose ref_from_camera (the camera
 /// axes in {R} as rotation columns, the camera centre in {R} as translation), the RMS
 /// reprojection distance (px), and how well this view determines f and S.
-#[pyclass(name = "CameraEstimate", module = "basepose", frozen)]
-#[derive(Debug, Clone)]
+#[pyclass(name = "CameraEstimate", module = "basepose", frozen, eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct PyCameraEstimate {
     pub inner: CoreEstimate,
     pub sensor: camera::Sensor,
@@ -173,9 +198,15 @@ impl PyCameraEstimate {
     fn translation<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
         to_array1(py, self.inner.ref_from_camera.translation.as_slice())
     }
-    /// The pose ref_from_camera (4x4, the paper's ^R H_C).
+    /// The pose ref_from_camera (4x4, the paper's ^R H_C); the same as `ref_from_camera`.
     #[getter]
     fn pose<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        to_array(py, &self.inner.ref_from_camera.to_matrix())
+    }
+    /// ref_from_camera (4x4): the camera axes in {R} as rotation columns, the camera
+    /// centre in {R} as translation (the frame-named form of `pose`).
+    #[getter]
+    fn ref_from_camera<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         to_array(py, &self.inner.ref_from_camera.to_matrix())
     }
     /// The pinhole matrix K (3x3) of the estimate on its sensor.
@@ -222,16 +253,8 @@ impl PyCameraEstimate {
     /// The refinement report (iterations, initial_cost, final_cost, stop, start,
     /// starts_refined) as a dict; None for the linear solver.
     #[getter]
-    fn report<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, pyo3::types::PyDict>>> {
-        let Some(r) = &self.inner.report else { return Ok(None) };
-        let d = pyo3::types::PyDict::new(py);
-        d.set_item("iterations", r.iterations)?;
-        d.set_item("initial_cost", r.initial_cost)?;
-        d.set_item("final_cost", r.final_cost)?;
-        d.set_item("stop", r.stop.name())?;
-        d.set_item("start", r.start.name())?;
-        d.set_item("starts_refined", r.starts_refined)?;
-        Ok(Some(d))
+    fn report<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        report_dict(py, &self.inner)
     }
     /// Singular values of the line-plane constraint matrix, descending.
     #[getter]
@@ -267,12 +290,92 @@ impl PyCameraEstimate {
     }
 
     fn __repr__(&self) -> String {
-        let t = self.inner.ref_from_camera.translation;
+        let e = &self.inner;
+        let t = e.ref_from_camera.translation;
         format!(
-            "CameraEstimate(focal_mm={:.6}, scale={:.6}, translation=[{:.6}, {:.6}, {:.6}], rms_px={:.3e}, method={:?})",
-            self.inner.intrinsics.focal_mm, self.inner.intrinsics.scale, t.x, t.y, t.z, self.inner.rms_px, self.inner.method.name()
+            "CameraEstimate(focal_mm={:.4} mm, scale={:.5}, camera centre=[{:.4}, {:.4}, {:.4}] (target units), \
+             rms_px={:.3} px, method={:?}{}{})",
+            e.intrinsics.focal_mm,
+            e.intrinsics.scale,
+            t.x,
+            t.y,
+            t.z,
+            e.rms_px,
+            e.method.name(),
+            if e.observability.poorly_determined {
+                ", poorly_determined"
+            } else {
+                ""
+            },
+            if e.unobservable { ", unobservable" } else { "" },
         )
     }
+
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        crate::state::reduce(py, "CameraEstimate", &(&self.inner, &self.sensor))
+    }
+
+    /// The estimate as a JSON-ready dict (lists for the arrays, None where a getter
+    /// returns None): the getters' values under their names, `ref_from_camera` for the
+    /// pose, and the sensor.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        estimate_dict(py, &self.inner, &self.sensor)
+    }
+}
+
+impl PyCameraEstimate {
+    /// The object a pickle of `CameraEstimate` holds.
+    pub fn from_state(state: &[u8]) -> PyResult<Self> {
+        let (inner, sensor) = crate::state::decode("CameraEstimate", state)?;
+        Ok(Self { inner, sensor })
+    }
+}
+
+/// A camera estimate as a JSON-ready dict (see `CameraEstimate.to_dict`).
+pub fn estimate_dict<'py>(py: Python<'py>, e: &CoreEstimate, sensor: &camera::Sensor) -> PyResult<Bound<'py, PyDict>> {
+    use crate::state::rows;
+    let d = PyDict::new(py);
+    d.set_item("focal_mm", e.intrinsics.focal_mm)?;
+    d.set_item("scale", e.intrinsics.scale)?;
+    d.set_item("distortion", e.intrinsics.distortion.to_opencv().to_vec())?;
+    d.set_item("ref_from_camera", rows(py, &e.ref_from_camera.to_matrix())?)?;
+    d.set_item("K", rows(py, &e.intrinsics.k_matrix(sensor))?)?;
+    d.set_item("rms_px", e.rms_px)?;
+    d.set_item("sigma_px", e.sigma_px_used)?;
+    match &e.covariance {
+        Some(c) => {
+            d.set_item("covariance", rows(py, c)?)?;
+            let std: Vec<f64> = c.diagonal().iter().map(|v| v.max(0.0).sqrt()).collect();
+            d.set_item("std", std)?;
+        }
+        None => {
+            d.set_item("covariance", py.None())?;
+            d.set_item("std", py.None())?;
+        }
+    }
+    d.set_item("unobservable", e.unobservable)?;
+    d.set_item("poorly_determined", e.observability.poorly_determined)?;
+    d.set_item("focal_rel_std_per_px", e.observability.focal_rel_std_per_px)?;
+    d.set_item("scale_std_per_px", e.observability.scale_std_per_px)?;
+    d.set_item("planar_condition", e.observability.planar_condition)?;
+    d.set_item("singular_values", e.singular_values.clone())?;
+    d.set_item("method", e.method.name())?;
+    d.set_item("report", report_dict(py, e)?)?;
+    d.set_item("sensor", sensor_dict(py, sensor)?)?;
+    Ok(d)
+}
+
+/// The refinement report as a dict, None for the linear solver.
+fn report_dict<'py>(py: Python<'py>, e: &CoreEstimate) -> PyResult<Option<Bound<'py, PyDict>>> {
+    let Some(r) = &e.report else { return Ok(None) };
+    let d = PyDict::new(py);
+    d.set_item("iterations", r.iterations)?;
+    d.set_item("initial_cost", r.initial_cost)?;
+    d.set_item("final_cost", r.final_cost)?;
+    d.set_item("stop", r.stop.name())?;
+    d.set_item("start", r.start.name())?;
+    d.set_item("starts_refined", r.starts_refined)?;
+    Ok(Some(d))
 }
 
 /// Registers the classes and functions on the module.

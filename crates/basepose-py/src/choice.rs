@@ -80,6 +80,16 @@ macro_rules! py_choice {
                 format!("{}.{}", $pyname, member)
             }
 
+            /// Pickles as `getattr(Class, "MEMBER")`: the very member on unpickling.
+            fn __reduce__<'py>(
+                slf: &pyo3::Bound<'py, Self>,
+            ) -> pyo3::PyResult<(pyo3::Bound<'py, pyo3::PyAny>, (pyo3::Bound<'py, pyo3::types::PyType>, &'static str))> {
+                use pyo3::types::PyAnyMethods;
+                let member = match *slf.get() { $( $py::$variant => $member ),+ };
+                let getattr = slf.py().import("builtins")?.getattr("getattr")?;
+                Ok((getattr, (slf.as_any().get_type(), member)))
+            }
+
             fn __hash__(&self, py: pyo3::Python<'_>) -> pyo3::PyResult<isize> {
                 use pyo3::types::PyAnyMethods;
                 // Equal to its string name, so it must hash like it (Python's str hash).

@@ -150,3 +150,43 @@ pub fn finite(values: &[(&str, f64)]) -> PyResult<()> {
     }
     Ok(())
 }
+
+/// A file path given as str, bytes or `os.PathLike` (`pathlib.Path`); a `TypeError`
+/// naming the argument otherwise.
+pub fn path_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<std::path::PathBuf> {
+    obj.extract::<std::path::PathBuf>().map_err(|_| {
+        let ty = obj.get_type().name().map(|n| n.to_string()).unwrap_or_default();
+        pyo3::exceptions::PyTypeError::new_err(format!("{name}: expected a path (str or os.PathLike), got {ty}"))
+    })
+}
+
+/// The argument given under its frame name `new` (`hand_from_camera`) or its older name
+/// `old` (`hand_to_camera`), with the name it came under; a `TypeError` naming both when
+/// it is missing or given twice. `None` counts as not given.
+pub fn alias<'a, 'py>(
+    new: (&'static str, Option<&'a Bound<'py, PyAny>>),
+    old: (&'static str, Option<&'a Bound<'py, PyAny>>),
+) -> PyResult<(&'static str, &'a Bound<'py, PyAny>)> {
+    let given = |o: Option<&'a Bound<'py, PyAny>>| o.filter(|o| !o.is_none());
+    match (given(new.1), given(old.1)) {
+        (Some(p), None) => Ok((new.0, p)),
+        (None, Some(p)) => Ok((old.0, p)),
+        (Some(_), Some(_)) => Err(pyo3::exceptions::PyTypeError::new_err(format!(
+            "{} and {} are the same argument (the second is its older name): give one",
+            new.0, old.0
+        ))),
+        (None, None) => Err(pyo3::exceptions::PyTypeError::new_err(format!(
+            "missing the argument {} (older name {})",
+            new.0, old.0
+        ))),
+    }
+}
+
+/// A 4x4 pose argument under its frame name or its older name ([`alias`]).
+pub fn aliased_pose(
+    new: (&'static str, Option<&Bound<'_, PyAny>>),
+    old: (&'static str, Option<&Bound<'_, PyAny>>),
+) -> PyResult<basepose_core::Pose> {
+    let (name, obj) = alias(new, old)?;
+    pose(obj, name)
+}

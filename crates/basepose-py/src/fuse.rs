@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyAnyMethods;
 
 use crate::camera::{distortion_arg, PyCameraEstimate, PySensor};
-use crate::convert::{finite, matrix, points2, points3, pose as pose_arg, to_array, vector};
+use crate::convert::{aliased_pose, finite, matrix, points2, points3, pose as pose_arg, to_array, vector};
 use crate::errors::{invalid, IntoPy};
 use crate::kinematics::PySerialChain;
 
@@ -50,7 +50,7 @@ fn joint_sigma_arg(obj: Option<&Bound<'_, PyAny>>, dof: usize) -> PyResult<Optio
 /// The base pose from several views taken while the base stands still: one
 /// ref_from_base (and, unless `focal_mm`/`scale` are given, one f and S shared by the
 /// views) minimising every reprojection error through the arm's forward kinematics and
-/// `hand_to_camera`. `observations`: list of `(pixels (N, 2), joints (dof,))`, pixels in
+/// `hand_from_camera` (older name `hand_to_camera`, still accepted). `observations`: list of `(pixels (N, 2), joints (dof,))`, pixels in
 /// the order of `object_points`; one view gives the single-view result. The covariance
 /// carries the pixel noise (`sigma_px`, default estimated from the residual), joint
 /// encoder noise `joint_sigma` (float or (dof,)) and the 6x6 `hand_eye_covariance`
@@ -58,8 +58,9 @@ fn joint_sigma_arg(obj: Option<&Bound<'_, PyAny>>, dof: usize) -> PyResult<Optio
 /// `commanded`: the commanded base pose (4x4) for `.correction`. Lengths in metres with a
 /// URDF chain.
 #[pyfunction]
-#[pyo3(signature = (object_points, observations, sensor, chain, hand_to_camera, *, focal_mm=None, scale=None,
-    sigma_px=None, joint_sigma=None, hand_eye_covariance=None, distortion=None, commanded=None))]
+#[pyo3(signature = (object_points, observations, sensor, chain, hand_to_camera=None, *, hand_from_camera=None,
+    focal_mm=None, scale=None, sigma_px=None, joint_sigma=None, hand_eye_covariance=None, distortion=None,
+    commanded=None))]
 #[allow(clippy::too_many_arguments)]
 fn locate_base_multi(
     py: Python<'_>,
@@ -67,7 +68,8 @@ fn locate_base_multi(
     observations: &Bound<'_, PyAny>,
     sensor: &PySensor,
     chain: &PySerialChain,
-    hand_to_camera: &Bound<'_, PyAny>,
+    hand_to_camera: Option<&Bound<'_, PyAny>>,
+    hand_from_camera: Option<&Bound<'_, PyAny>>,
     focal_mm: Option<f64>,
     scale: Option<f64>,
     sigma_px: Option<f64>,
@@ -78,7 +80,10 @@ fn locate_base_multi(
 ) -> PyResult<PyBaseEstimate> {
     let pts = points3(object_points, "object_points")?;
     let obs = observations_arg(observations)?;
-    let hand_from_camera = pose_arg(hand_to_camera, "hand_to_camera")?;
+    let hand_from_camera = aliased_pose(
+        ("hand_from_camera", hand_from_camera),
+        ("hand_to_camera", hand_to_camera),
+    )?;
     for (name, v) in [("focal_mm", focal_mm), ("scale", scale), ("sigma_px", sigma_px)] {
         if let Some(v) = v {
             finite(&[(name, v)])?;
@@ -118,8 +123,8 @@ fn mat6<'py>(py: Python<'py>, m: &SMatrix<f64, 6, 6>) -> Bound<'py, PyArray2<f64
 }
 
 /// The fused base pose of `locate_base_multi`.
-#[pyclass(name = "BaseEstimate", module = "basepose", frozen)]
-#[derive(Debug)]
+#[pyclass(name = "BaseEstimate", module = "basepose", frozen, eq)]
+#[derive(Debug, PartialEq)]
 pub struct PyBaseEstimate {
     inner: BaseEstimate,
     sensor: basepose_core::Sensor,
@@ -127,9 +132,15 @@ pub struct PyBaseEstimate {
 
 #[pymethods]
 impl PyBaseEstimate {
-    /// ref_from_base (4x4).
+    /// ref_from_base (4x4); the same as `ref_from_base`.
     #[getter]
     fn base_pose<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        to_array(py, &self.inner.ref_from_base.to_matrix())
+    }
+    /// ref_from_base (4x4): the base axes and origin in {R} (the frame-named form of
+    /// `base_pose`).
+    #[getter]
+    fn ref_from_base<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         to_array(py, &self.inner.ref_from_base.to_matrix())
     }
     /// Total covariance (6x6) of (dtheta, t) of the base (left rotation increment, then
@@ -189,9 +200,16 @@ impl PyBaseEstimate {
             })
             .collect()
     }
-    /// Every view's camera pose (4x4 ref_from_camera) under the fused base.
+    /// Every view's camera pose (4x4 ref_from_camera) under the fused base; the same as
+    /// `ref_from_cameras`.
     #[getter]
     fn camera_poses<'py>(&self, py: Python<'py>) -> Vec<Bound<'py, PyArray2<f64>>> {
+        self.ref_from_cameras(py)
+    }
+    /// Every view's ref_from_camera (4x4) under the fused base (the frame-named form of
+    /// `camera_poses`).
+    #[getter]
+    fn ref_from_cameras<'py>(&self, py: Python<'py>) -> Vec<Bound<'py, PyArray2<f64>>> {
         self.inner
             .ref_from_cameras
             .iter()
@@ -222,10 +240,66 @@ impl PyBaseEstimate {
         let (x, y, yaw) = self.inner.planar;
         let (sx, sy, syaw) = self.inner.planar_std;
         format!(
-            "BaseEstimate(x={x:.6}±{sx:.2e}, y={y:.6}±{sy:.2e}, yaw={yaw:.6}±{syaw:.2e}, views={}, rms_px={:.3})",
+            "BaseEstimate(x={x:.4} ± {sx:.2e}, y={y:.4} ± {sy:.2e} (chain units), yaw={:.3}° ± {:.2e}°, views={}, \
+             focal_mm={:.4} mm, scale={:.5}, rms_px={:.3} px)",
+            yaw.to_degrees(),
+            syaw.to_degrees(),
             self.inner.camera_estimates.len(),
+            self.inner.intrinsics.focal_mm,
+            self.inner.intrinsics.scale,
             self.inner.rms_px
         )
+    }
+
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        crate::state::reduce(py, "BaseEstimate", &(&self.inner, &self.sensor))
+    }
+
+    /// The estimate as a JSON-ready dict: ref_from_base, covariance (and its parts), f, S,
+    /// planar pose, std and covariance, correction, the views' camera estimates (as
+    /// `CameraEstimate.to_dict`), ref_from_cameras, RMS figures, sigma_px, iterations.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+        use crate::state::{rows, triple};
+        let e = &self.inner;
+        let d = pyo3::types::PyDict::new(py);
+        d.set_item("ref_from_base", rows(py, &e.ref_from_base.to_matrix())?)?;
+        d.set_item("covariance", rows(py, &e.covariance)?)?;
+        let parts = pyo3::types::PyDict::new(py);
+        parts.set_item("pixels", rows(py, &e.covariance_pixels)?)?;
+        parts.set_item("joints", rows(py, &e.covariance_joints)?)?;
+        parts.set_item("hand_eye", rows(py, &e.covariance_hand_eye)?)?;
+        d.set_item("covariance_parts", parts)?;
+        d.set_item("focal_mm", e.intrinsics.focal_mm)?;
+        d.set_item("scale", e.intrinsics.scale)?;
+        d.set_item("planar", triple(e.planar))?;
+        d.set_item("planar_std", triple(e.planar_std))?;
+        d.set_item("planar_covariance", rows(py, &e.planar_covariance)?)?;
+        d.set_item("correction", e.correction.map(triple))?;
+        let cams = e
+            .camera_estimates
+            .iter()
+            .map(|c| crate::camera::estimate_dict(py, c, &self.sensor))
+            .collect::<PyResult<Vec<_>>>()?;
+        d.set_item("camera_estimates", cams)?;
+        let poses = e
+            .ref_from_cameras
+            .iter()
+            .map(|c| rows(py, &c.to_matrix()))
+            .collect::<PyResult<Vec<_>>>()?;
+        d.set_item("ref_from_cameras", poses)?;
+        d.set_item("view_rms_px", e.view_rms_px.clone())?;
+        d.set_item("rms_px", e.rms_px)?;
+        d.set_item("sigma_px", e.sigma_px_used)?;
+        d.set_item("iterations", e.report.iterations)?;
+        Ok(d)
+    }
+}
+
+impl PyBaseEstimate {
+    /// The object a pickle of `BaseEstimate` holds.
+    pub fn from_state(state: &[u8]) -> PyResult<Self> {
+        let (inner, sensor) = crate::state::decode("BaseEstimate", state)?;
+        Ok(Self { inner, sensor })
     }
 }
 

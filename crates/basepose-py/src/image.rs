@@ -1,9 +1,10 @@
 //! Bindings of `basepose_core::render`, `basepose_core::hexagon` and `basepose_core::gray`:
 //! synthetic images of the target and sub-pixel hexagon detection. Images are (H, W)
-//! uint8 numpy arrays; other integer or float dtypes are rejected with the argument named
-//! (convert with `np.clip(a, 0, 255).astype(np.uint8)`).
+//! uint8 numpy arrays (or paths of image files, str or os.PathLike); other integer or
+//! float dtypes are rejected with the argument named (convert with
+//! `np.clip(a, 0, 255).astype(np.uint8)`).
 
-use basepose_core::gray::{decode_image, GrayImage};
+use basepose_core::gray::{decode_image, read_image, GrayImage};
 use basepose_core::hexagon::{self, DetectOptions, Detection, Roi, Subpixel};
 use basepose_core::render::{self, Antialias, Polarity, RenderOptions};
 use basepose_core::Intrinsics;
@@ -17,8 +18,13 @@ use crate::choice::py_choice;
 use crate::convert::{finite, points2_to_array, points3, pose as pose_arg};
 use crate::errors::{invalid, to_py, IntoPy};
 
-/// Reads an (H, W) uint8 image (any strides).
+/// Reads an (H, W) uint8 image (any strides), or an image file (PNG, JPEG, PNM, TIFF,
+/// BMP; colour and 16-bit converted to 8-bit gray) named by a str or os.PathLike path.
 pub fn image_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<GrayImage> {
+    if obj.is_instance_of::<pyo3::types::PyString>() || obj.hasattr("__fspath__")? {
+        let path = crate::convert::path_arg(obj, name)?;
+        return read_image(&path).py_err();
+    }
     let arr: PyReadonlyArray2<'_, u8> = obj.extract().map_err(|_| {
         let shape = obj
             .getattr("shape")

@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use crate::choice::py_choice;
-use crate::convert::{matrix, pose as pose_arg, to_array, vector};
+use crate::convert::{aliased_pose, matrix, path_arg, pose as pose_arg, to_array, vector};
 use crate::errors::{invalid, IntoPy};
 
 py_choice! {
@@ -34,8 +34,8 @@ py_choice! {
 
 /// A serial kinematic chain from a base link to a tip link (URDF or Denavit-Hartenberg).
 /// Lengths in metres, angles in radians. `fk(q)` returns base_from_tip (4x4).
-#[pyclass(name = "SerialChain", module = "basepose", frozen)]
-#[derive(Debug, Clone)]
+#[pyclass(name = "SerialChain", module = "basepose", frozen, eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct PySerialChain {
     pub inner: SerialChain,
 }
@@ -50,14 +50,20 @@ fn fk_options(allow_outside_limits: bool) -> FkOptions {
 
 #[pymethods]
 impl PySerialChain {
-    /// The chain between `base_link` and `tip_link` of a URDF given as a file path or as
-    /// the XML text itself. Links off the base-tip path are ignored.
+    /// The chain between `base_link` and `tip_link` of a URDF given as a file path (str
+    /// or os.PathLike such as `pathlib.Path`) or as the XML text itself (a str starting
+    /// with `<`). Links off the base-tip path are ignored.
     #[staticmethod]
     #[pyo3(signature = (path_or_xml, base_link, tip_link))]
-    fn from_urdf(py: Python<'_>, path_or_xml: &str, base_link: &str, tip_link: &str) -> PyResult<Self> {
-        let text = path_or_xml.to_string();
+    fn from_urdf(py: Python<'_>, path_or_xml: &Bound<'_, PyAny>, base_link: &str, tip_link: &str) -> PyResult<Self> {
         let (b, t) = (base_link.to_string(), tip_link.to_string());
-        let inner = py.detach(|| SerialChain::from_urdf(&text, &b, &t)).py_err()?;
+        let inner = if path_or_xml.is_instance_of::<pyo3::types::PyString>() {
+            let text: String = path_or_xml.extract()?;
+            py.detach(|| SerialChain::from_urdf(&text, &b, &t)).py_err()?
+        } else {
+            let path = path_arg(path_or_xml, "path_or_xml")?;
+            py.detach(|| SerialChain::from_urdf_file(&path, &b, &t)).py_err()?
+        };
         Ok(Self { inner })
     }
 
@@ -245,6 +251,19 @@ impl PySerialChain {
             self.inner.joint_names()
         )
     }
+
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        crate::state::reduce(py, "SerialChain", &self.inner)
+    }
+}
+
+impl PySerialChain {
+    /// The object a pickle of `SerialChain` holds.
+    pub fn from_state(state: &[u8]) -> PyResult<Self> {
+        Ok(Self {
+            inner: crate::state::decode("SerialChain", state)?,
+        })
+    }
 }
 
 fn poses_to_array(poses: &[basepose_core::Pose]) -> Array3<f64> {
@@ -253,17 +272,27 @@ fn poses_to_array(poses: &[basepose_core::Pose]) -> Array3<f64> {
 }
 
 /// The base pose ref_from_base = ref_from_camera (base_from_hand hand_from_camera)^-1
-/// (SPEC 1; all 4x4).
+/// (SPEC 1; all 4x4). The arguments have frame names (`ref_from_camera`,
+/// `base_from_hand`, `hand_from_camera`); their older names `camera_pose`,
+/// `base_to_hand`, `hand_to_camera` (also the positional order) still work.
 #[pyfunction]
+#[pyo3(signature = (camera_pose=None, base_to_hand=None, hand_to_camera=None, *, ref_from_camera=None,
+    base_from_hand=None, hand_from_camera=None))]
 fn locate_base<'py>(
     py: Python<'py>,
-    camera_pose: &Bound<'py, PyAny>,
-    base_to_hand: &Bound<'py, PyAny>,
-    hand_to_camera: &Bound<'py, PyAny>,
+    camera_pose: Option<&Bound<'py, PyAny>>,
+    base_to_hand: Option<&Bound<'py, PyAny>>,
+    hand_to_camera: Option<&Bound<'py, PyAny>>,
+    ref_from_camera: Option<&Bound<'py, PyAny>>,
+    base_from_hand: Option<&Bound<'py, PyAny>>,
+    hand_from_camera: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let c = pose_arg(camera_pose, "camera_pose")?;
-    let bh = pose_arg(base_to_hand, "base_to_hand")?;
-    let hc = pose_arg(hand_to_camera, "hand_to_camera")?;
+    let c = aliased_pose(("ref_from_camera", ref_from_camera), ("camera_pose", camera_pose))?;
+    let bh = aliased_pose(("base_from_hand", base_from_hand), ("base_to_hand", base_to_hand))?;
+    let hc = aliased_pose(
+        ("hand_from_camera", hand_from_camera),
+        ("hand_to_camera", hand_to_camera),
+    )?;
     Ok(to_array(py, &base::locate_base(&c, &bh, &hc).to_matrix()))
 }
 

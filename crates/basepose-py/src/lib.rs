@@ -18,6 +18,7 @@
 mod calibrate;
 mod camera;
 mod choice;
+mod config;
 mod convert;
 mod errors;
 mod fuse;
@@ -30,6 +31,7 @@ mod parallel;
 mod plan;
 mod refine;
 mod rotation;
+mod state;
 
 use pyo3::prelude::*;
 
@@ -49,5 +51,6 @@ fn _basepose(m: &Bound<'_, PyModule>) -> PyResult<()> {
     interop::register(m)?;
     kinematics::register(m)?;
     rotation::register(m)?;
+    m.add_function(wrap_pyfunction!(state::unpickle, m)?)?;
     Ok(())
 }

@@ -1,46 +1,49 @@
-//! Bindings of `basepose_core::locate` and `basepose_core::config`: the whole job from an
+//! Bindings of `basepose_core::locate`: the whole job from an
 //! image and the joint values to the base pose (`Locator`, `Location`).
 
-use std::path::Path;
-
-use basepose_config::Config;
 use basepose_core::locate::{Location, Locator};
+use basepose_core::Pose;
+use nalgebra::Vector3;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::camera::PyCameraEstimate;
+use crate::camera::{PyCameraEstimate, PySensor};
 use crate::convert::{points2_to_array, to_array, vector};
 use crate::errors::IntoPy;
 use crate::image::image_arg;
+use crate::kinematics::PySerialChain;
 
-/// The base locator of a config: `config` is a path to a TOML/JSON file or a dict of the
-/// same schema (docs/config.md: [camera], [target], [arm], [hand_eye], [base], [noise]).
-/// `.locate(image, joints)` detects the target, estimates the camera and returns the base
-/// pose (ref_from_base, metres) as a `Location`.
+/// The base locator of a config: `config` is a path (str or os.PathLike) to a TOML/JSON
+/// file or a dict of the same schema (docs/config.md: [camera], [target], [arm],
+/// [hand_eye], [base], [noise]). `.locate(image, joints)` detects the target, estimates
+/// the camera and returns the base pose (ref_from_base, metres) as a `Location`.
 #[pyclass(name = "Locator", module = "basepose", frozen)]
 #[derive(Debug)]
 pub struct PyLocator {
     inner: Locator,
 }
 
+/// What a pickled `Locator` holds: the parts it was built from, so that unpickling reads
+/// no file (the URDF may not be there on another machine).
+type LocatorParts = (
+    String,
+    basepose_core::Sensor,
+    Option<basepose_core::Intrinsics>,
+    Vec<Vector3<f64>>,
+    basepose_core::SerialChain,
+    Pose,
+    Option<Pose>,
+    Option<f64>,
+    f64,
+);
+
 #[pymethods]
 impl PyLocator {
     #[new]
     fn new(py: Python<'_>, config: &Bound<'_, PyAny>) -> PyResult<Self> {
-        let (cfg, source) = if let Ok(d) = config.cast::<PyDict>() {
-            let json: String = py.import("json")?.call_method1("dumps", (d,))?.extract()?;
-            (
-                Config::parse(&json, true, Path::new("<dict>")).py_err()?,
-                std::path::PathBuf::from("<dict>"),
-            )
-        } else {
-            let path: std::path::PathBuf = config.extract().map_err(|_| {
-                pyo3::exceptions::PyTypeError::new_err("config: expected a path (str or os.PathLike) or a dict")
-            })?;
-            (Config::load(&path).py_err()?, path)
-        };
+        let (cfg, source) = crate::config::load(py, config)?;
         Ok(Self {
             inner: cfg.locator(&source).py_err()?,
         })
@@ -51,8 +54,44 @@ impl PyLocator {
     fn dof(&self) -> usize {
         self.inner.chain().dof()
     }
+    /// The camera's pixel grid.
+    #[getter]
+    fn sensor(&self) -> PySensor {
+        PySensor {
+            inner: *self.inner.sensor(),
+        }
+    }
+    /// The arm from the base link to the hand link.
+    #[getter]
+    fn chain(&self) -> PySerialChain {
+        PySerialChain {
+            inner: self.inner.chain().clone(),
+        }
+    }
+    /// hand_from_camera (4x4): the hand-eye transform.
+    #[getter]
+    fn hand_from_camera<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        to_array(py, &self.inner.hand_from_camera().to_matrix())
+    }
+    /// The target's model points (N, 3) in {R}, metres.
+    #[getter]
+    fn target_points<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let p = self.inner.target_points();
+        Array2::from_shape_fn((p.len(), 3), |(i, j)| p[i][j]).into_pyarray(py)
+    }
+    /// The known (focal_mm, scale) of the config, or None when they are estimated per image.
+    #[getter]
+    fn known_intrinsics(&self) -> Option<(f64, f64)> {
+        self.inner.intrinsics().map(|i| (i.focal_mm, i.scale))
+    }
+    /// The pixel noise sigma (px) of the config, or None (estimated from the residual).
+    #[getter]
+    fn sigma_px(&self) -> Option<f64> {
+        self.inner.sigma_px()
+    }
 
-    /// Locates the base from an (H, W) uint8 image and the joint values (dof,).
+    /// Locates the base from an image (an (H, W) uint8 array, or the path of an image
+    /// file, str or os.PathLike) and the joint values (dof,).
     fn locate(&self, py: Python<'_>, image: &Bound<'_, PyAny>, joints: &Bound<'_, PyAny>) -> PyResult<PyLocation> {
         let img = image_arg(image, "image")?;
         let q = vector(joints, "joints", None)?;
@@ -80,11 +119,72 @@ impl PyLocator {
             sensor: *self.inner.sensor(),
         })
     }
+
+    fn __repr__(&self) -> String {
+        let l = &self.inner;
+        let s = l.sensor();
+        let intrinsics = match l.intrinsics() {
+            Some(i) => format!("known f={:.4} mm, S={:.5}", i.focal_mm, i.scale),
+            None => "f and S estimated per image".to_string(),
+        };
+        let sigma = l
+            .sigma_px()
+            .map_or("from the residual".to_string(), |v| format!("{v} px"));
+        format!(
+            "Locator(dof={}, chain {:?} -> {:?}, sensor {}x{} px, target {} ({} points), {intrinsics}, sigma_px {sigma})",
+            l.chain().dof(),
+            l.chain().base_link(),
+            l.chain().tip_link(),
+            s.width,
+            s.height,
+            l.target().kind(),
+            l.target_points().len(),
+        )
+    }
+
+    /// Pickles the parts (sensor, intrinsics, target points, chain, hand-eye, commanded
+    /// pose, sigma, floor), not the config: unpickling reads no file.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        let l = &self.inner;
+        let parts: LocatorParts = (
+            l.target().kind().to_string(),
+            *l.sensor(),
+            l.intrinsics().copied(),
+            l.target_points().to_vec(),
+            l.chain().clone(),
+            *l.hand_from_camera(),
+            l.commanded_ref_from_base().copied(),
+            l.sigma_px(),
+            l.floor_height(),
+        );
+        crate::state::reduce(py, "Locator", &parts)
+    }
+}
+
+impl PyLocator {
+    /// The object a pickle of `Locator` holds.
+    pub fn from_state(state: &[u8]) -> PyResult<Self> {
+        let (kind, sensor, intrinsics, points, chain, hand_from_camera, commanded, sigma_px, floor): LocatorParts =
+            crate::state::decode("Locator", state)?;
+        if kind != "hexagon" {
+            return Err(crate::errors::invalid(
+                "Locator",
+                format!("a pickled target of kind {kind:?} is not known to this basepose version"),
+            ));
+        }
+        let inner = Locator::new(sensor, points, chain, hand_from_camera)
+            .py_err()?
+            .with_intrinsics_opt(intrinsics)
+            .with_commanded(commanded)
+            .with_sigma_px(sigma_px)
+            .with_floor_height(floor);
+        Ok(Self { inner })
+    }
 }
 
 /// The result of `Locator.locate`.
-#[pyclass(name = "Location", module = "basepose", frozen)]
-#[derive(Debug)]
+#[pyclass(name = "Location", module = "basepose", frozen, eq)]
+#[derive(Debug, PartialEq)]
 pub struct PyLocation {
     inner: Location,
     sensor: basepose_core::Sensor,
@@ -92,9 +192,15 @@ pub struct PyLocation {
 
 #[pymethods]
 impl PyLocation {
-    /// ref_from_base (4x4, metres).
+    /// ref_from_base (4x4, metres); the same as `ref_from_base`.
     #[getter]
     fn base_pose<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        to_array(py, &self.inner.ref_from_base.to_matrix())
+    }
+    /// ref_from_base (4x4, metres): the base axes and origin in {R} (the frame-named form
+    /// of `base_pose`).
+    #[getter]
+    fn ref_from_base<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         to_array(py, &self.inner.ref_from_base.to_matrix())
     }
     /// Covariance (6x6) of (dtheta, t) of the base pose (left rotation increment, radians;
@@ -143,6 +249,52 @@ impl PyLocation {
         d.set_item("pitch", o.pitch)?;
         d.set_item("tilt", o.tilt)?;
         Ok(d)
+    }
+
+    fn __repr__(&self) -> String {
+        let l = &self.inner;
+        let (x, y, yaw) = l.planar;
+        let (sx, sy, syaw) = l.planar_std;
+        format!(
+            "Location(x={x:.4} m ± {sx:.2e}, y={y:.4} m ± {sy:.2e}, yaw={:.3}° ± {:.2e}°, rms_px={:.3} px, \
+             focal_mm={:.4} mm, out of plane dz={:.4} m tilt={:.3}°)",
+            yaw.to_degrees(),
+            syaw.to_degrees(),
+            l.camera.rms_px,
+            l.camera.intrinsics.focal_mm,
+            l.out_of_plane.dz,
+            l.out_of_plane.tilt.to_degrees(),
+        )
+    }
+
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        crate::state::reduce(py, "Location", &(&self.inner, &self.sensor))
+    }
+
+    /// The location as a JSON-ready dict: ref_from_base, base_covariance, planar,
+    /// planar_std, correction, out_of_plane, vertices (model order) and the camera
+    /// estimate (as `CameraEstimate.to_dict`).
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        use crate::state::{rows, triple};
+        let l = &self.inner;
+        let d = PyDict::new(py);
+        d.set_item("ref_from_base", rows(py, &l.ref_from_base.to_matrix())?)?;
+        d.set_item("base_covariance", rows(py, &l.base_covariance)?)?;
+        d.set_item("planar", triple(l.planar))?;
+        d.set_item("planar_std", triple(l.planar_std))?;
+        d.set_item("correction", l.correction.map(triple))?;
+        d.set_item("out_of_plane", self.out_of_plane(py)?)?;
+        d.set_item("vertices", crate::state::points2(py, &l.vertices)?)?;
+        d.set_item("camera", crate::camera::estimate_dict(py, &l.camera, &self.sensor)?)?;
+        Ok(d)
+    }
+}
+
+impl PyLocation {
+    /// The object a pickle of `Location` holds.
+    pub fn from_state(state: &[u8]) -> PyResult<Self> {
+        let (inner, sensor) = crate::state::decode("Location", state)?;
+        Ok(Self { inner, sensor })
     }
 }
 

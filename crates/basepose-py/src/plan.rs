@@ -7,7 +7,7 @@ use numpy::{IntoPyArray, PyArray2};
 use pyo3::prelude::*;
 
 use crate::camera::{distortion_arg, PySensor};
-use crate::convert::{finite, points3, pose as pose_arg, to_array, vector};
+use crate::convert::{aliased_pose, finite, points3, pose as pose_arg, to_array, vector};
 use crate::errors::{invalid, IntoPy};
 use crate::kinematics::PySerialChain;
 
@@ -19,22 +19,24 @@ use crate::kinematics::PySerialChain;
 /// predict for f and S estimated from the images (`focal_mm`, `scale` nominal) instead of
 /// known. The search is deterministic (`samples` configurations from `seed`, then a
 /// compass search). Returns a `ViewPlan`; raises NotFoundError when no view is feasible.
+/// `hand_from_camera` has the older name `hand_to_camera` (the positional slot).
 #[pyfunction]
-#[pyo3(signature = (object_points, sensor, chain, hand_to_camera, ref_from_base, joints_now, *, focal_mm, scale,
-    sigma_px, k=1, margin_px=10.0, yaw_length=None, estimate_intrinsics=false, samples=20000, seed=1,
-    distortion=None))]
+#[pyo3(signature = (object_points, sensor, chain, hand_to_camera=None, ref_from_base=None, joints_now=None, *,
+    focal_mm, scale, sigma_px, hand_from_camera=None, k=1, margin_px=10.0, yaw_length=None,
+    estimate_intrinsics=false, samples=20000, seed=1, distortion=None))]
 #[allow(clippy::too_many_arguments)]
 fn plan_views(
     py: Python<'_>,
     object_points: &Bound<'_, PyAny>,
     sensor: &PySensor,
     chain: &PySerialChain,
-    hand_to_camera: &Bound<'_, PyAny>,
-    ref_from_base: &Bound<'_, PyAny>,
-    joints_now: &Bound<'_, PyAny>,
+    hand_to_camera: Option<&Bound<'_, PyAny>>,
+    ref_from_base: Option<&Bound<'_, PyAny>>,
+    joints_now: Option<&Bound<'_, PyAny>>,
     focal_mm: f64,
     scale: f64,
     sigma_px: f64,
+    hand_from_camera: Option<&Bound<'_, PyAny>>,
     k: usize,
     margin_px: f64,
     yaw_length: Option<f64>,
@@ -44,9 +46,13 @@ fn plan_views(
     distortion: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<PyViewPlan> {
     let pts = points3(object_points, "object_points")?;
-    let hand_from_camera = pose_arg(hand_to_camera, "hand_to_camera")?;
-    let base = pose_arg(ref_from_base, "ref_from_base")?;
-    let q = vector(joints_now, "joints_now", None)?;
+    let hand_from_camera = aliased_pose(
+        ("hand_from_camera", hand_from_camera),
+        ("hand_to_camera", hand_to_camera),
+    )?;
+    let missing = |name: &str| pyo3::exceptions::PyTypeError::new_err(format!("missing the argument {name}"));
+    let base = pose_arg(ref_from_base.ok_or_else(|| missing("ref_from_base"))?, "ref_from_base")?;
+    let q = vector(joints_now.ok_or_else(|| missing("joints_now"))?, "joints_now", None)?;
     finite(&[
         ("focal_mm", focal_mm),
         ("scale", scale),
@@ -78,8 +84,8 @@ fn plan_views(
 }
 
 /// The result of `plan_views`.
-#[pyclass(name = "ViewPlan", module = "basepose", frozen)]
-#[derive(Debug)]
+#[pyclass(name = "ViewPlan", module = "basepose", frozen, eq)]
+#[derive(Debug, PartialEq)]
 pub struct PyViewPlan {
     inner: ViewPlan,
 }
@@ -125,12 +131,44 @@ impl PyViewPlan {
         self.inner.yaw_length
     }
     fn __repr__(&self) -> String {
+        let p = &self.inner;
+        let stds = |(x, y, yaw): (f64, f64, f64)| {
+            format!("(x {x:.2e}, y {y:.2e} (chain units), yaw {:.2e}°)", yaw.to_degrees())
+        };
         format!(
-            "ViewPlan(k={}, predicted_std={:?}, current_std={:?})",
-            self.inner.joints.len(),
-            self.inner.predicted_std,
-            self.inner.current_std
+            "ViewPlan(k={}, predicted_std={}, current_std={})",
+            p.joints.len(),
+            stds(p.predicted_std),
+            p.current_std.map_or("None".to_string(), stds)
         )
+    }
+
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        crate::state::reduce(py, "ViewPlan", &self.inner)
+    }
+
+    /// The plan as a JSON-ready dict: joints (k lists), predicted_std,
+    /// predicted_covariance, current_std, objective, current_objective, yaw_length.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+        let p = &self.inner;
+        let d = pyo3::types::PyDict::new(py);
+        d.set_item("joints", p.joints.clone())?;
+        d.set_item("predicted_std", crate::state::triple(p.predicted_std))?;
+        d.set_item("predicted_covariance", crate::state::rows(py, &p.predicted_covariance)?)?;
+        d.set_item("current_std", p.current_std.map(crate::state::triple))?;
+        d.set_item("objective", p.objective)?;
+        d.set_item("current_objective", p.current_objective)?;
+        d.set_item("yaw_length", p.yaw_length)?;
+        Ok(d)
+    }
+}
+
+impl PyViewPlan {
+    /// The object a pickle of `ViewPlan` holds.
+    pub fn from_state(state: &[u8]) -> PyResult<Self> {
+        Ok(Self {
+            inner: crate::state::decode("ViewPlan", state)?,
+        })
     }
 }
 

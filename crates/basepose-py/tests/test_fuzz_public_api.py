@@ -156,6 +156,20 @@ CALLS = {
         {"method": "park", "full_output": True},
     ),
 }
+# The results' to_dict, on one result each.
+CALLS.update(
+    {
+        "Sensor.to_dict": (SENSOR.to_dict, (), {}),
+        "CameraEstimate.to_dict": (ESTIMATE.to_dict, (), {}),
+        "BaseEstimate.to_dict": (CALLS["locate_base_multi"][0](*CALLS["locate_base_multi"][1]).to_dict, (), {}),
+        "ViewPlan.to_dict": (
+            CALLS["plan_views"][0](*CALLS["plan_views"][1], **CALLS["plan_views"][2]).to_dict,
+            (),
+            {},
+        ),
+        "IntrinsicsCalibration.to_dict": (bp.calibrate_intrinsics(CAL_VIEWS, SENSOR).to_dict, (), {}),
+    }
+)
 for _enum, _name in ENUM_NAMES.items():
     _cls = getattr(bp, _enum)
     CALLS[f"{_enum}.from_name"] = (_cls.from_name, (_name,), {})
@@ -166,6 +180,7 @@ if LOCATOR is not None:
             "Locator": (bp.Locator, (CONFIG,), {}),
             "Locator.locate": (LOCATOR.locate, (IMAGE, LOC_Q), {}),
             "Locator.locate_pixels": (LOCATOR.locate_pixels, (PX150, LOC_Q), {}),
+            "Location.to_dict": (LOCATOR.locate_pixels(PX150, LOC_Q).to_dict, (), {}),
         }
     )
 
@@ -205,7 +220,7 @@ def public_names():
 def test_every_public_name_has_a_fuzz_call():
     missing = public_names() - set(CALLS)
     if LOCATOR is None:
-        missing -= {"Locator", "Locator.locate", "Locator.locate_pixels"}
+        missing -= {"Locator", "Locator.locate", "Locator.locate_pixels", "Location.to_dict"}
     assert not missing, f"public names without a fuzz call in CALLS: {sorted(missing)}"
     stale = set(CALLS) - public_names()
     assert not stale, f"CALLS entries that are not public names: {sorted(stale)}"

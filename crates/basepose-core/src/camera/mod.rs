@@ -22,6 +22,7 @@ pub const MAX_PITCH_MM: f64 = 1e6;
 
 /// The pixel grid: size, pixel pitch and image centre.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Sensor {
     /// Width in pixels (columns).
     pub width: u32,
@@ -147,6 +148,7 @@ impl Sensor {
 /// As in OpenCV the model acts before `K`: `x = x_c / z_c`, `y = y_c / z_c`, then
 /// `u = fx x_d + Cx`, `v = fy y_d + Cy` (so `S` is applied after the distortion).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Distortion {
     /// Radial coefficient of r².
     pub k1: f64,
@@ -272,6 +274,7 @@ impl Distortion {
 
 /// The intrinsics the paper estimates: `f` (mm), `S` and optional distortion.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Intrinsics {
     /// Effective focal length in mm.
     pub focal_mm: f64,

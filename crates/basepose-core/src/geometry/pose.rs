@@ -13,6 +13,7 @@ pub const RIGID_TOLERANCE: f64 = 1e-6;
 
 /// A rigid transform `parent_from_child` (rotation and translation; no scale).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Pose {
     /// Rotation: the child axes written in the parent frame (columns).
     pub rotation: Matrix3<f64>,

@@ -4,6 +4,7 @@ use crate::error::{Error, Result};
 
 /// Which way round the target's contrast is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub enum Polarity {
     /// Detection: try both. Rendering: the target at `foreground`, as given.

@@ -105,6 +105,7 @@ pub struct CalibrateOptions {
 
 /// The result of [`calibrate_intrinsics`].
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub struct IntrinsicsCalibration {
     /// The shared focal length, scale factor and distortion.

@@ -108,6 +108,7 @@ impl Default for FuseOptions {
 
 /// What the fused refinement did.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub struct FuseReport {
     /// Iterations of the winning start.
@@ -125,7 +126,8 @@ pub struct FuseReport {
 }
 
 /// The fused base pose of [`locate_base_multi`].
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub struct BaseEstimate {
     /// The base pose `ref_from_base`.

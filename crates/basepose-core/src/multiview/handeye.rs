@@ -54,6 +54,7 @@ use crate::solve::refine::{estimate_camera, DistortionMode, EstimateOptions, LmO
 
 /// The hand-eye solver.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub enum HandEyeMethod {
     /// Tsai & Lenz (1989) closed form.
@@ -123,6 +124,7 @@ pub struct HandEyeView {
 
 /// The result of a hand-eye calibration.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct HandEyeCalibration {
     /// `X = hand_from_camera`.
     pub hand_from_camera: Pose,

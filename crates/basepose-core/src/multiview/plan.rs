@@ -101,6 +101,7 @@ impl Default for PlanOptions {
 
 /// The result of [`plan_views`].
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub struct ViewPlan {
     /// The k planned joint configurations.

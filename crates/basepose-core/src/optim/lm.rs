@@ -116,6 +116,7 @@ impl LmOptions {
 
 /// Why the refinement stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub enum StopReason {
     /// The relative cost decrease fell below `cost_tolerance` (or the cost reached zero).

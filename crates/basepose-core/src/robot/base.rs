@@ -90,6 +90,7 @@ pub fn planar_correction(commanded: &Pose, measured: &Pose) -> (f64, f64, f64) {
 
 /// The out-of-plane residual of a measured base against a level floor.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub struct OutOfPlane {
     /// Height of the base origin above the expected floor height (length unit of the pose).

@@ -25,6 +25,7 @@ pub use crate::error::{MAX_COORDINATE, MAX_PIXEL};
 
 /// Which linear form to solve.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub enum LineMethod {
     /// The homogeneous 9-unknown SVD form (default). An exactly planar target (relief below
@@ -67,6 +68,7 @@ impl std::str::FromStr for LineMethod {
 
 /// How well one image determines the intrinsics, from the Jacobian at the estimate.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub struct Observability {
     /// Predicted relative standard deviation of f for 1 px of i.i.d. pixel noise
@@ -86,6 +88,7 @@ pub struct Observability {
 
 /// A camera estimate: intrinsics, pose and how good they are.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub struct CameraEstimate {
     /// Focal length, scale factor and distortion.
@@ -424,6 +427,7 @@ pub(crate) fn observability_from_normal(
 
 /// Where a refinement started.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub enum StartKind {
     /// The 9-unknown linear line-plane solution (or its automatic planar switch).
@@ -456,6 +460,7 @@ impl StartKind {
 
 /// What the refinement did.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub struct LmReport {
     /// Iterations of the winning start.

@@ -1,38 +1,124 @@
 """Type stubs of the compiled core of basepose (checked against the built module by
-``mypy.stubtest`` in the test command)."""
+``mypy.stubtest`` in the test command).
 
-from typing import Any, ClassVar, Dict, List, Literal, Optional, Sequence, Tuple, Union, final
+Conventions: poses are 4x4 ``parent_from_child`` matrices (``ref_from_camera`` has the
+camera axes in {R} as rotation columns and the camera centre in {R} as translation);
+angles are radians; pixel (column c, row r) has its centre at (c, r) as in OpenCV. Every
+class pickles (``pickle``, ``multiprocessing``, Dask, Ray) and prints its key numbers;
+results have ``to_dict()``, whose value ``json.dumps`` takes."""
 
+import os
+from typing import Any, ClassVar, Dict, List, Literal, Optional, Sequence, Tuple, TypedDict, Union, final, overload
 
 import numpy as np
 import numpy.typing as npt
 
 _ArrayLike = Union[npt.ArrayLike, Sequence[Sequence[float]]]
 _FloatArray = npt.NDArray[np.float64]
+_Image = npt.NDArray[np.uint8]
+_Path = Union[str, "os.PathLike[str]"]
+_ImageArg = Union[_Image, _Path]
+_Planar = Tuple[float, float, float]
 
 __version__: str
 
-class BaseposeError(ValueError): ...
-class InvalidInputError(BaseposeError): ...
-class TooFewPointsError(BaseposeError): ...
-class DegenerateError(BaseposeError): ...
-class NotFoundError(BaseposeError): ...
-class ConvergenceError(BaseposeError): ...
-class ConfigError(BaseposeError): ...
+class BaseposeError(ValueError):
+    """Base class of every basepose error (a ValueError)."""
+
+class InvalidInputError(BaseposeError):
+    """Malformed input: wrong shape, NaN/inf, out-of-range value."""
+
+class TooFewPointsError(BaseposeError):
+    """Fewer points (or views) than the model needs."""
+
+class DegenerateError(BaseposeError):
+    """Geometrically degenerate data: collinear, rank-deficient, behind the camera."""
+
+class NotFoundError(BaseposeError):
+    """Something searched for was not found (a link, a hexagon)."""
+
+class ConvergenceError(BaseposeError):
+    """An iterative method did not converge."""
+
+class ConfigError(BaseposeError):
+    """A configuration or robot description could not be used."""
+
+class _RefineReport(TypedDict):
+    iterations: int
+    initial_cost: float
+    final_cost: float
+    stop: str
+    start: str
+    starts_refined: int
+
+class _CalibrationReport(TypedDict):
+    iterations: int
+    initial_cost: float
+    final_cost: float
+    stop: str
+
+class _OutOfPlane(TypedDict):
+    dz: float
+    roll: float
+    pitch: float
+    tilt: float
+
+class _DetectionReport(TypedDict):
+    score: float
+    contrast: float
+    threshold: int
+    polarity: "Polarity"
+    candidates: int
+    hexagons: int
+    area_px: float
+    side_residual_rms: List[float]
+    side_blur_sigma: List[float]
+    coarse_vertices: _FloatArray
+
+class _HandEyeOutput(TypedDict):
+    hand_from_camera: _FloatArray
+    ref_from_base: _FloatArray
+    method: str
+    pairs_used: int
+    pairs_skipped: int
+    rotation_residual_deg: float
+    translation_residual: float
+    axis_spread_deg: float
+    translation_singular_values: _FloatArray
+
+class _ExampleRobot(TypedDict):
+    urdf: str
+    base_link: str
+    hand_link: str
+    camera_link: str
+    chain: "SerialChain"
+    hand_from_camera: _FloatArray
+
+class _CovarianceParts(TypedDict):
+    pixels: _FloatArray
+    joints: _FloatArray
+    hand_eye: _FloatArray
 
 @final
 class LineMethod:
-    """The form of the linear line-plane solver (SPEC 3.1); ``str(member)`` is its name. Members equal (and hash like) their string names."""
+    """The form of the linear line-plane solver (SPEC 3.1); ``str(member)`` is its name. Members equal (and hash like) their string names, so
+    ``LineMethod.HOMOGENEOUS == "homogeneous"``; they pickle as themselves."""
 
     HOMOGENEOUS: ClassVar["LineMethod"]
+    """The homogeneous 9-unknown form (an exactly planar target uses the planar variant). (``"homogeneous"``)"""
     PAPER: ClassVar["LineMethod"]
+    """The paper's r5-normalised form (eq. 23). (``"paper"``)"""
     PLANAR: ClassVar["LineMethod"]
+    """The planar-target variant. (``"planar"``)"""
     @property
-    def value(self) -> str: ...
+    def value(self) -> str:
+        """The member's string name."""
     @staticmethod
-    def from_name(name: Union["LineMethod", str]) -> "LineMethod": ...
+    def from_name(name: Union["LineMethod", str]) -> "LineMethod":
+        """The member named ``name`` (case-insensitive); InvalidInputError listing the names otherwise."""
     @staticmethod
-    def members() -> List["LineMethod"]: ...
+    def members() -> List["LineMethod"]:
+        """All members, in declaration order."""
     def __eq__(self, other: object, /) -> bool: ...
     def __ne__(self, other: object, /) -> bool: ...
     def __hash__(self) -> int: ...
@@ -41,17 +127,24 @@ _LineMethodArg = Union[LineMethod, Literal["homogeneous", "paper", "planar"]]
 
 @final
 class Loss:
-    """The robust loss on the pixel residuals; ``str(member)`` is its name. Members equal (and hash like) their string names."""
+    """The robust loss on the pixel residuals; ``str(member)`` is its name. Members equal (and hash like) their string names, so
+    ``Loss.NONE == "none"``; they pickle as themselves."""
 
     NONE: ClassVar["Loss"]
+    """Plain least squares. (``"none"``)"""
     HUBER: ClassVar["Loss"]
+    """Huber: quadratic within ``loss_scale_px``, linear beyond. (``"huber"``)"""
     CAUCHY: ClassVar["Loss"]
+    """Cauchy: log(1 + (r / loss_scale_px)^2). (``"cauchy"``)"""
     @property
-    def value(self) -> str: ...
+    def value(self) -> str:
+        """The member's string name."""
     @staticmethod
-    def from_name(name: Union["Loss", str]) -> "Loss": ...
+    def from_name(name: Union["Loss", str]) -> "Loss":
+        """The member named ``name`` (case-insensitive); InvalidInputError listing the names otherwise."""
     @staticmethod
-    def members() -> List["Loss"]: ...
+    def members() -> List["Loss"]:
+        """All members, in declaration order."""
     def __eq__(self, other: object, /) -> bool: ...
     def __ne__(self, other: object, /) -> bool: ...
     def __hash__(self) -> int: ...
@@ -60,17 +153,24 @@ _LossArg = Union[Loss, Literal["none", "huber", "cauchy"]]
 
 @final
 class DistortionModel:
-    """Which lens distortion coefficients ``estimate_camera`` estimates. Members equal (and hash like) their string names."""
+    """Which lens distortion coefficients ``estimate_camera`` estimates; ``str(member)`` is its name. Members equal (and hash like) their string names, so
+    ``DistortionModel.RADIAL == "radial"``; they pickle as themselves."""
 
     RADIAL: ClassVar["DistortionModel"]
+    """k1, k2. (``"radial"``)"""
     RADIAL_TANGENTIAL: ClassVar["DistortionModel"]
+    """k1, k2, p1, p2. (``"radial+tangential"``)"""
     FULL: ClassVar["DistortionModel"]
+    """k1, k2, p1, p2, k3. (``"full"``)"""
     @property
-    def value(self) -> str: ...
+    def value(self) -> str:
+        """The member's string name."""
     @staticmethod
-    def from_name(name: Union["DistortionModel", str]) -> "DistortionModel": ...
+    def from_name(name: Union["DistortionModel", str]) -> "DistortionModel":
+        """The member named ``name`` (case-insensitive); InvalidInputError listing the names otherwise."""
     @staticmethod
-    def members() -> List["DistortionModel"]: ...
+    def members() -> List["DistortionModel"]:
+        """All members, in declaration order."""
     def __eq__(self, other: object, /) -> bool: ...
     def __ne__(self, other: object, /) -> bool: ...
     def __hash__(self) -> int: ...
@@ -79,17 +179,24 @@ _DistortionModelArg = Union[DistortionModel, Literal["radial", "radial+tangentia
 
 @final
 class Polarity:
-    """Which way the target's contrast goes; ``str(member)`` is its name. Members equal (and hash like) their string names."""
+    """Which way the target's contrast goes; ``str(member)`` is its name. Members equal (and hash like) their string names, so
+    ``Polarity.AUTO == "auto"``; they pickle as themselves."""
 
     AUTO: ClassVar["Polarity"]
+    """Detection decides from the image (not for rendering). (``"auto"``)"""
     BRIGHT: ClassVar["Polarity"]
+    """A bright target on a dark background. (``"bright"``)"""
     DARK: ClassVar["Polarity"]
+    """A dark target on a bright background. (``"dark"``)"""
     @property
-    def value(self) -> str: ...
+    def value(self) -> str:
+        """The member's string name."""
     @staticmethod
-    def from_name(name: Union["Polarity", str]) -> "Polarity": ...
+    def from_name(name: Union["Polarity", str]) -> "Polarity":
+        """The member named ``name`` (case-insensitive); InvalidInputError listing the names otherwise."""
     @staticmethod
-    def members() -> List["Polarity"]: ...
+    def members() -> List["Polarity"]:
+        """All members, in declaration order."""
     def __eq__(self, other: object, /) -> bool: ...
     def __ne__(self, other: object, /) -> bool: ...
     def __hash__(self) -> int: ...
@@ -98,17 +205,24 @@ _PolarityArg = Union[Polarity, Literal["auto", "bright", "dark"]]
 
 @final
 class Subpixel:
-    """How the detector refines the corners to sub-pixel accuracy. Members equal (and hash like) their string names."""
+    """How the detector refines the six corners to sub-pixel accuracy; ``str(member)`` is its name. Members equal (and hash like) their string names, so
+    ``Subpixel.EDGE_MODEL == "edge-model"``; they pickle as themselves."""
 
     EDGE_MODEL: ClassVar["Subpixel"]
+    """A blurred-step edge model fitted to each side (the most accurate). (``"edge-model"``)"""
     GRADIENT_LINES: ClassVar["Subpixel"]
+    """Lines fitted to gradient-weighted edge points. (``"gradient-lines"``)"""
     NONE: ClassVar["Subpixel"]
+    """The polygon-approximation corners, unrefined. (``"none"``)"""
     @property
-    def value(self) -> str: ...
+    def value(self) -> str:
+        """The member's string name."""
     @staticmethod
-    def from_name(name: Union["Subpixel", str]) -> "Subpixel": ...
+    def from_name(name: Union["Subpixel", str]) -> "Subpixel":
+        """The member named ``name`` (case-insensitive); InvalidInputError listing the names otherwise."""
     @staticmethod
-    def members() -> List["Subpixel"]: ...
+    def members() -> List["Subpixel"]:
+        """All members, in declaration order."""
     def __eq__(self, other: object, /) -> bool: ...
     def __ne__(self, other: object, /) -> bool: ...
     def __hash__(self) -> int: ...
@@ -117,16 +231,22 @@ _SubpixelArg = Union[Subpixel, Literal["edge-model", "gradient-lines", "none"]]
 
 @final
 class DhConvention:
-    """The Denavit-Hartenberg form of a table; ``str(member)`` is its name. Members equal (and hash like) their string names."""
+    """The Denavit-Hartenberg form of a table; ``str(member)`` is its name. Members equal (and hash like) their string names, so
+    ``DhConvention.CLASSIC == "classic"``; they pickle as themselves."""
 
     CLASSIC: ClassVar["DhConvention"]
+    """Classic (standard): Rz(theta) Tz(d) Tx(a) Rx(alpha). (``"classic"``)"""
     MODIFIED: ClassVar["DhConvention"]
+    """Modified (Craig): Rx(alpha) Tx(a) Rz(theta) Tz(d). (``"modified"``)"""
     @property
-    def value(self) -> str: ...
+    def value(self) -> str:
+        """The member's string name."""
     @staticmethod
-    def from_name(name: Union["DhConvention", str]) -> "DhConvention": ...
+    def from_name(name: Union["DhConvention", str]) -> "DhConvention":
+        """The member named ``name`` (case-insensitive); InvalidInputError listing the names otherwise."""
     @staticmethod
-    def members() -> List["DhConvention"]: ...
+    def members() -> List["DhConvention"]:
+        """All members, in declaration order."""
     def __eq__(self, other: object, /) -> bool: ...
     def __ne__(self, other: object, /) -> bool: ...
     def __hash__(self) -> int: ...
@@ -135,16 +255,22 @@ _DhConventionArg = Union[DhConvention, Literal["classic", "modified"]]
 
 @final
 class JointKind:
-    """A moving joint of a Denavit-Hartenberg row; ``str(member)`` is its name. Members equal (and hash like) their string names."""
+    """A moving joint of a Denavit-Hartenberg row; ``str(member)`` is its name. Members equal (and hash like) their string names, so
+    ``JointKind.REVOLUTE == "revolute"``; they pickle as themselves."""
 
     REVOLUTE: ClassVar["JointKind"]
+    """Rotates about z (theta is the joint variable). (``"revolute"``)"""
     PRISMATIC: ClassVar["JointKind"]
+    """Slides along z (d is the joint variable). (``"prismatic"``)"""
     @property
-    def value(self) -> str: ...
+    def value(self) -> str:
+        """The member's string name."""
     @staticmethod
-    def from_name(name: Union["JointKind", str]) -> "JointKind": ...
+    def from_name(name: Union["JointKind", str]) -> "JointKind":
+        """The member named ``name`` (case-insensitive); InvalidInputError listing the names otherwise."""
     @staticmethod
-    def members() -> List["JointKind"]: ...
+    def members() -> List["JointKind"]:
+        """All members, in declaration order."""
     def __eq__(self, other: object, /) -> bool: ...
     def __ne__(self, other: object, /) -> bool: ...
     def __hash__(self) -> int: ...
@@ -153,17 +279,24 @@ _JointKindArg = Union[JointKind, Literal["revolute", "prismatic"]]
 
 @final
 class HandEyeMethod:
-    """The hand-eye calibration method; ``str(member)`` is its name. Members equal (and hash like) their string names."""
+    """The hand-eye calibration method; ``str(member)`` is its name. Members equal (and hash like) their string names, so
+    ``HandEyeMethod.TSAI == "tsai"``; they pickle as themselves."""
 
     TSAI: ClassVar["HandEyeMethod"]
+    """Tsai-Lenz (1989) closed form. (``"tsai"``)"""
     PARK: ClassVar["HandEyeMethod"]
+    """Park-Martin (1994) closed form. (``"park"``)"""
     REFINED: ClassVar["HandEyeMethod"]
+    """Joint nonlinear least squares from Park's start. (``"refined"``)"""
     @property
-    def value(self) -> str: ...
+    def value(self) -> str:
+        """The member's string name."""
     @staticmethod
-    def from_name(name: Union["HandEyeMethod", str]) -> "HandEyeMethod": ...
+    def from_name(name: Union["HandEyeMethod", str]) -> "HandEyeMethod":
+        """The member named ``name`` (case-insensitive); InvalidInputError listing the names otherwise."""
     @staticmethod
-    def members() -> List["HandEyeMethod"]: ...
+    def members() -> List["HandEyeMethod"]:
+        """All members, in declaration order."""
     def __eq__(self, other: object, /) -> bool: ...
     def __ne__(self, other: object, /) -> bool: ...
     def __hash__(self) -> int: ...
@@ -172,7 +305,9 @@ _HandEyeMethodArg = Union[HandEyeMethod, Literal["tsai", "park", "refined"]]
 
 @final
 class Sensor:
-    """Pixel grid: size, pitch dx, dy (mm/px), image centre (px)."""
+    """The pixel grid: ``width`` x ``height`` pixels, pixel pitch ``dx``, ``dy`` (mm/px),
+    image centre (``cx``, ``cy``) in pixels (default: the grid centre ((width-1)/2,
+    (height-1)/2)). Equal sensors compare equal; a sensor pickles as its constructor call."""
 
     def __new__(
         cls,
@@ -184,63 +319,111 @@ class Sensor:
         cy: Optional[float] = None,
     ) -> "Sensor": ...
     @staticmethod
-    def paper() -> "Sensor": ...
+    def paper() -> "Sensor":
+        """The paper's camera: 768 x 494, dx = 0.0085 mm, dy = 0.0098 mm, centre (384, 247)."""
     @property
-    def width(self) -> int: ...
+    def width(self) -> int:
+        """Width in pixels."""
     @property
-    def height(self) -> int: ...
+    def height(self) -> int:
+        """Height in pixels."""
     @property
-    def dx(self) -> float: ...
+    def dx(self) -> float:
+        """Horizontal pixel pitch (mm/px)."""
     @property
-    def dy(self) -> float: ...
+    def dy(self) -> float:
+        """Vertical pixel pitch (mm/px)."""
     @property
-    def cx(self) -> float: ...
+    def cx(self) -> float:
+        """Image centre column (px)."""
     @property
-    def cy(self) -> float: ...
-    def K(self, focal_mm: float, scale: float) -> _FloatArray: ...
+    def cy(self) -> float:
+        """Image centre row (px)."""
+    def K(self, focal_mm: float, scale: float) -> _FloatArray:
+        """The pinhole matrix K = [[S f/dx, 0, cx], [0, f/dy, cy], [0, 0, 1]] (3x3)."""
+    def to_dict(self) -> Dict[str, Any]:
+        """The fields as a JSON-ready dict: width, height (px), dx, dy (mm/px), cx, cy (px)."""
+    def __eq__(self, other: object, /) -> bool: ...
+    def __ne__(self, other: object, /) -> bool: ...
 
 @final
 class CameraEstimate:
-    """Focal length, scale factor, pose ref_from_camera and their quality."""
+    """A camera estimate: focal length (mm), scale factor S, pose ref_from_camera, the RMS
+    reprojection distance (px) and how well the view determines f and S. Compares equal
+    field by field; pickles."""
 
     @property
-    def focal_mm(self) -> float: ...
+    def focal_mm(self) -> float:
+        """Effective focal length in mm."""
     @property
-    def scale(self) -> float: ...
+    def scale(self) -> float:
+        """Horizontal scale factor S."""
     @property
-    def rotation(self) -> _FloatArray: ...
+    def rotation(self) -> _FloatArray:
+        """Rotation (3x3): the camera axes in {R} (columns)."""
     @property
-    def translation(self) -> _FloatArray: ...
+    def translation(self) -> _FloatArray:
+        """Translation (3,): the camera centre in {R}, in the unit of the object points."""
     @property
-    def pose(self) -> _FloatArray: ...
+    def pose(self) -> _FloatArray:
+        """The pose ref_from_camera (4x4, the paper's ^R H_C); the same as ``ref_from_camera``."""
     @property
-    def K(self) -> _FloatArray: ...
+    def ref_from_camera(self) -> _FloatArray:
+        """ref_from_camera (4x4): camera axes in {R} as rotation columns, camera centre in
+        {R} as translation (the frame-named form of ``pose``)."""
     @property
-    def distortion(self) -> _FloatArray: ...
+    def K(self) -> _FloatArray:
+        """The pinhole matrix K (3x3) of the estimate on its sensor."""
     @property
-    def rms_px(self) -> float: ...
+    def distortion(self) -> _FloatArray:
+        """Distortion coefficients (k1, k2, p1, p2, k3), OpenCV order."""
     @property
-    def covariance(self) -> Optional[_FloatArray]: ...
+    def rms_px(self) -> float:
+        """Root-mean-square reprojection distance in pixels."""
     @property
-    def std(self) -> Optional[_FloatArray]: ...
+    def covariance(self) -> Optional[_FloatArray]:
+        """Covariance (8x8) of (f, S, dtheta_x, dtheta_y, dtheta_z, Tx, Ty, Tz) with
+        R = exp([dtheta]x) R_hat; parameters held fixed have zero rows; None for the linear
+        solver."""
     @property
-    def unobservable(self) -> bool: ...
+    def std(self) -> Optional[_FloatArray]:
+        """Standard deviations (8,) (square root of the covariance diagonal); None without one."""
     @property
-    def sigma_px(self) -> Optional[float]: ...
+    def unobservable(self) -> bool:
+        """True when some direction of the estimate is not determined by the data: its
+        variance is then huge and not to be trusted."""
     @property
-    def report(self) -> Optional[Dict[str, Any]]: ...
+    def sigma_px(self) -> Optional[float]:
+        """The pixel noise sigma behind the covariance (given, or estimated from the residual)."""
     @property
-    def singular_values(self) -> _FloatArray: ...
+    def report(self) -> Optional[_RefineReport]:
+        """The refinement report (iterations, initial_cost, final_cost, stop, start,
+        starts_refined); None for the linear solver."""
     @property
-    def method(self) -> LineMethod: ...
+    def singular_values(self) -> _FloatArray:
+        """Singular values of the line-plane constraint matrix, descending."""
     @property
-    def focal_rel_std_per_px(self) -> float: ...
+    def method(self) -> LineMethod:
+        """The linear form used (equal to its name "homogeneous", "paper" or "planar")."""
     @property
-    def scale_std_per_px(self) -> float: ...
+    def focal_rel_std_per_px(self) -> float:
+        """Predicted relative std of f per pixel of noise (multiply by sigma_px)."""
     @property
-    def planar_condition(self) -> Optional[float]: ...
+    def scale_std_per_px(self) -> float:
+        """Predicted std of S per pixel of noise."""
     @property
-    def poorly_determined(self) -> bool: ...
+    def planar_condition(self) -> Optional[float]:
+        """Condition number of the planar variant's (1/S^2, f^2, lambda^2) system, or None."""
+    @property
+    def poorly_determined(self) -> bool:
+        """True when f and S are poorly determined from this single view (e.g. a planar
+        target tilted about an image axis only)."""
+    def to_dict(self) -> Dict[str, Any]:
+        """The estimate as a JSON-ready dict (lists for arrays, None where a property is
+        None): the properties under their names, ``ref_from_camera`` for the pose, and the
+        sensor."""
+    def __eq__(self, other: object, /) -> bool: ...
+    def __ne__(self, other: object, /) -> bool: ...
 
 def project_points(
     object_points: _ArrayLike,
@@ -250,24 +433,62 @@ def project_points(
     pose: _ArrayLike,
     *,
     distortion: Optional[_ArrayLike] = None,
-) -> _FloatArray: ...
-def intrinsics_from_K(K: _ArrayLike, sensor: Sensor) -> Tuple[float, float, Sensor]: ...
+) -> _FloatArray:
+    """Projects object points (N, 3) in {R} through ``pose`` (ref_from_camera, 4x4) to
+    pixels (N, 2). Raises DegenerateError for a point behind the camera."""
+
+def intrinsics_from_K(K: _ArrayLike, sensor: Sensor) -> Tuple[float, float, Sensor]:
+    """The intrinsics (focal_mm, scale, sensor with K's centre) of an OpenCV-style K for a
+    sensor's pixel pitch: f = K[1,1] dy, S = K[0,0] dx / f."""
+
 def solve_lines(
     object_points: _ArrayLike, pixels: _ArrayLike, sensor: Sensor, method: Optional[_LineMethodArg] = ...
-) -> CameraEstimate: ...
-def euler_zyz(rotation: _ArrayLike) -> Tuple[float, float, float]: ...
-def from_euler_zyz(alpha: float, beta: float, gamma: float) -> _FloatArray: ...
-def rpy(rotation: _ArrayLike) -> Tuple[float, float, float]: ...
-def from_rpy(roll: float, pitch: float, yaw: float) -> _FloatArray: ...
-def quat_xyzw(rotation: _ArrayLike) -> Tuple[float, float, float, float]: ...
-def from_quat_xyzw(quat_xyzw: _ArrayLike) -> _FloatArray: ...
-def rotation_vector(rotation: _ArrayLike) -> Tuple[float, float, float]: ...
-def from_rotation_vector(rotvec: _ArrayLike) -> _FloatArray: ...
-def nearest_rotation(matrix: _ArrayLike) -> _FloatArray: ...
-def ref_from_camera_from_rvec_tvec(rvec: _ArrayLike, tvec: _ArrayLike) -> _FloatArray: ...
-def rvec_tvec_from_ref_from_camera(ref_from_camera: _ArrayLike) -> Tuple[_FloatArray, _FloatArray]: ...
-def pose_from_position_quat_xyzw(position: _ArrayLike, quat_xyzw: _ArrayLike) -> _FloatArray: ...
-def position_quat_xyzw_from_pose(pose: _ArrayLike) -> Tuple[_FloatArray, _FloatArray]: ...
+) -> CameraEstimate:
+    """The linear line-plane solver for f, S and ref_from_camera from N >= 6
+    correspondences: ``object_points`` (N, 3) in {R} (any length unit; the translation comes
+    out in it), ``pixels`` (N, 2). ``method``: "homogeneous" (default), "paper" or "planar"."""
+
+def euler_zyz(rotation: _ArrayLike) -> Tuple[float, float, float]:
+    """Z-Y-Z Euler angles (alpha, beta, gamma), radians: R = Rz(alpha) Ry(beta) Rz(gamma),
+    beta in [0, pi] (the paper's eq. 1)."""
+
+def from_euler_zyz(alpha: float, beta: float, gamma: float) -> _FloatArray:
+    """The rotation Rz(alpha) Ry(beta) Rz(gamma) (3x3)."""
+
+def rpy(rotation: _ArrayLike) -> Tuple[float, float, float]:
+    """Roll-pitch-yaw (radians) as URDF and ROS define them: R = Rz(yaw) Ry(pitch) Rx(roll)."""
+
+def from_rpy(roll: float, pitch: float, yaw: float) -> _FloatArray:
+    """The rotation Rz(yaw) Ry(pitch) Rx(roll) (3x3), URDF's ``rpy``."""
+
+def quat_xyzw(rotation: _ArrayLike) -> Tuple[float, float, float, float]:
+    """The unit quaternion of a rotation as (x, y, z, w), w >= 0."""
+
+def from_quat_xyzw(quat_xyzw: _ArrayLike) -> _FloatArray:
+    """The rotation (3x3) of a quaternion given as (x, y, z, w); normalised first."""
+
+def rotation_vector(rotation: _ArrayLike) -> Tuple[float, float, float]:
+    """The rotation vector (axis times angle, radians) of a rotation."""
+
+def from_rotation_vector(rotvec: _ArrayLike) -> _FloatArray:
+    """The rotation (3x3) of a rotation vector (axis times angle, radians)."""
+
+def nearest_rotation(matrix: _ArrayLike) -> _FloatArray:
+    """The nearest rotation (Frobenius norm, det +1) to a 3x3 matrix."""
+
+def ref_from_camera_from_rvec_tvec(rvec: _ArrayLike, tvec: _ArrayLike) -> _FloatArray:
+    """ref_from_camera (4x4) from OpenCV's rvec, tvec (camera_from_ref):
+    X_cam = Rodrigues(rvec) X_ref + tvec."""
+
+def rvec_tvec_from_ref_from_camera(ref_from_camera: _ArrayLike) -> Tuple[_FloatArray, _FloatArray]:
+    """OpenCV's (rvec, tvec), i.e. camera_from_ref, of a ref_from_camera pose (4x4)."""
+
+def pose_from_position_quat_xyzw(position: _ArrayLike, quat_xyzw: _ArrayLike) -> _FloatArray:
+    """A 4x4 pose from a ROS-style position (3,) and quaternion (x, y, z, w)."""
+
+def position_quat_xyzw_from_pose(pose: _ArrayLike) -> Tuple[_FloatArray, _FloatArray]:
+    """The ROS-style (position (3,), quaternion (x, y, z, w) with w >= 0) of a 4x4 pose."""
+
 def estimate_camera(
     object_points: _ArrayLike,
     pixels: _ArrayLike,
@@ -281,7 +502,15 @@ def estimate_camera(
     loss: Optional[_LossArg] = ...,
     loss_scale_px: float = 1.0,
     max_iterations: Optional[int] = None,
-) -> CameraEstimate: ...
+) -> CameraEstimate:
+    """The maximum-likelihood camera estimate: linear starts refined by Levenberg-Marquardt
+    on the pixel reprojection error; the lowest cost wins. ``focal_mm`` / ``scale`` given are
+    held fixed (both: pose only). ``distortion``: known (k1, k2, p1, p2, k3);
+    ``estimate_distortion``: "radial", "radial+tangential" or "full" to estimate them.
+    ``sigma_px``: pixel noise for the covariance (default: from the residual). ``loss``:
+    "none" (default), "huber" or "cauchy" with ``loss_scale_px``. Raises ConvergenceError
+    when LM does not converge."""
+
 def estimate_camera_batch(
     object_points: _ArrayLike,
     pixels: _ArrayLike,
@@ -295,7 +524,11 @@ def estimate_camera_batch(
     loss: Optional[_LossArg] = ...,
     loss_scale_px: float = 1.0,
     max_iterations: Optional[int] = None,
-) -> List[Union[CameraEstimate, BaseposeError]]: ...
+) -> List[Union[CameraEstimate, BaseposeError]]:
+    """``estimate_camera`` on M frames of one target, in parallel without the GIL:
+    ``pixels`` is (M, N, 2). Per frame, a CameraEstimate or the BaseposeError that frame
+    raised (a bad frame does not stop the others)."""
+
 def crlb(
     object_points: _ArrayLike,
     sensor: Sensor,
@@ -306,35 +539,76 @@ def crlb(
     *,
     fix_intrinsics: bool = False,
     distortion: Optional[_ArrayLike] = None,
-) -> _FloatArray: ...
+) -> _FloatArray:
+    """The Cramér-Rao covariance of a planned view: 8x8 over (f, S, dtheta, T), or 6x6 over
+    (dtheta, T) with ``fix_intrinsics=True``, for i.i.d. pixel noise ``sigma_px``; ``pose``
+    is ref_from_camera (4x4)."""
 
 @final
 class SerialChain:
-    """A serial chain from a base link to a tip link (metres, radians)."""
+    """A serial kinematic chain from a base link to a tip link (URDF or Denavit-Hartenberg),
+    metres and radians. ``fk(q)`` returns base_from_tip (4x4). Compares equal; pickles
+    whole (no file is read again)."""
 
     @staticmethod
-    def from_urdf(path_or_xml: str, base_link: str, tip_link: str) -> "SerialChain": ...
+    def from_urdf(path_or_xml: Union[str, "os.PathLike[str]"], base_link: str, tip_link: str) -> "SerialChain":
+        """The chain between ``base_link`` and ``tip_link`` of a URDF given as a file path
+        (str or os.PathLike) or as the XML text itself (a str starting with ``<``). Links off
+        the base-tip path are ignored."""
     @staticmethod
-    def from_dh(rows: List[Dict[str, Any]], convention: Optional[_DhConventionArg] = ...) -> "SerialChain": ...
+    def from_dh(rows: List[Dict[str, Any]], convention: Optional[_DhConventionArg] = ...) -> "SerialChain":
+        """A chain from a Denavit-Hartenberg table: ``rows`` are dicts with ``a``, ``alpha``,
+        ``d``, ``theta`` (metres, radians) and optional ``kind`` ("revolute" or
+        "prismatic"), ``lower``, ``upper``, ``name``; ``convention`` "classic" (default) or
+        "modified"."""
     @property
-    def dof(self) -> int: ...
+    def dof(self) -> int:
+        """The number of moving joints."""
     @property
-    def joint_names(self) -> List[str]: ...
+    def joint_names(self) -> List[str]:
+        """The moving joints' names, base to tip."""
     @property
-    def lower(self) -> _FloatArray: ...
+    def lower(self) -> _FloatArray:
+        """Lower joint limits (dof,) (-inf where none)."""
     @property
-    def upper(self) -> _FloatArray: ...
+    def upper(self) -> _FloatArray:
+        """Upper joint limits (dof,) (+inf where none)."""
     @property
-    def link_names(self) -> List[str]: ...
-    def fk(self, q: _ArrayLike, *, allow_outside_limits: bool = False) -> _FloatArray: ...
-    def link_frames(self, q: _ArrayLike, *, allow_outside_limits: bool = False) -> _FloatArray: ...
-    def fk_batch(self, Q: _ArrayLike, *, allow_outside_limits: bool = False) -> _FloatArray: ...
-    def jacobian(self, q: _ArrayLike, *, allow_outside_limits: bool = False) -> _FloatArray: ...
+    def link_names(self) -> List[str]:
+        """The link names on the path, base to tip."""
+    def fk(self, q: _ArrayLike, *, allow_outside_limits: bool = False) -> _FloatArray:
+        """Forward kinematics: base_from_tip (4x4) at joint values ``q`` (dof,). Values
+        outside the limits raise InvalidInputError unless ``allow_outside_limits=True``."""
+    def link_frames(self, q: _ArrayLike, *, allow_outside_limits: bool = False) -> _FloatArray:
+        """Every link frame base_from_link (n_links, 4, 4) at ``q``, base first."""
+    def fk_batch(self, Q: _ArrayLike, *, allow_outside_limits: bool = False) -> _FloatArray:
+        """Forward kinematics of many configurations ``Q`` (M, dof) -> (M, 4, 4), in
+        parallel without the GIL."""
+    def jacobian(self, q: _ArrayLike, *, allow_outside_limits: bool = False) -> _FloatArray:
+        """The geometric Jacobian (6, dof) at the tip, rows (angular; linear) in the base frame."""
+    def __eq__(self, other: object, /) -> bool: ...
+    def __ne__(self, other: object, /) -> bool: ...
 
-def locate_base(camera_pose: _ArrayLike, base_to_hand: _ArrayLike, hand_to_camera: _ArrayLike) -> _FloatArray: ...
-def planar_pose(H: _ArrayLike) -> Tuple[float, float, float]: ...
-def planar_correction(commanded: _ArrayLike, measured: _ArrayLike) -> Tuple[float, float, float]: ...
-def example_robot(name: str) -> Dict[str, Any]: ...
+@overload
+def locate_base(*, ref_from_camera: _ArrayLike, base_from_hand: _ArrayLike, hand_from_camera: _ArrayLike) -> _FloatArray:
+    """The base pose ref_from_base = ref_from_camera (base_from_hand hand_from_camera)^-1
+    (all 4x4), the arguments by their frame names."""
+@overload
+def locate_base(camera_pose: _ArrayLike, base_to_hand: _ArrayLike, hand_to_camera: _ArrayLike) -> _FloatArray:
+    """The same positionally (ref_from_camera, base_from_hand, hand_from_camera), or under
+    the older names ``camera_pose``, ``base_to_hand``, ``hand_to_camera``."""
+def planar_pose(H: _ArrayLike) -> Tuple[float, float, float]:
+    """The planar part (x, y, yaw) of a base pose (4x4)."""
+
+def planar_correction(commanded: _ArrayLike, measured: _ArrayLike) -> Tuple[float, float, float]:
+    """The planar correction (dx, dy, dyaw) between two base poses (4x4 ref_from_base): the
+    body-frame motion (dx forward, dy left, then turn dyaw) that takes the measured base
+    onto the commanded one, measured * delta = commanded; dyaw in (-pi, pi]."""
+
+def example_robot(name: Literal["youbot", "ur5"]) -> _ExampleRobot:
+    """A robot shipped with basepose: "youbot" or "ur5". A dict with ``urdf`` (text),
+    ``base_link``, ``hand_link``, ``camera_link``, ``chain`` (base to hand) and
+    ``hand_from_camera`` (4x4)."""
 
 def render_target(
     object_points: _ArrayLike,
@@ -352,97 +626,196 @@ def render_target(
     polarity: Optional[_PolarityArg] = ...,
     clutter: int = 0,
     distortion: Optional[_ArrayLike] = None,
-) -> npt.NDArray[np.uint8]: ...
+) -> _Image:
+    """A synthetic 8-bit image (H, W) of the target polygon seen from ``pose``
+    (ref_from_camera): exact-area anti-aliasing (``supersample=0``) or k x k supersampling,
+    optional blur, Gaussian noise (grey levels), ``polarity`` "bright" (default) or "dark",
+    and clutter."""
+
+@overload
 def detect_hexagon(
-    image: npt.NDArray[np.uint8],
+    image: _ImageArg,
     *,
     polarity: Optional[_PolarityArg] = ...,
     roi: Optional[Tuple[int, int, int, int]] = None,
     subpixel: Optional[_SubpixelArg] = ...,
-    return_report: bool = False,
-) -> Any: ...
+    return_report: Literal[False] = False,
+) -> _FloatArray:
+    """Sub-pixel vertices (6, 2) of the hexagon in an image ((H, W) uint8 array or an image
+    file path), in cyclic order (counter-clockwise on screen, from the topmost corner).
+    ``polarity`` "auto" (default), "bright" or "dark"; ``roi`` (x, y, width, height);
+    ``subpixel`` "edge-model" (default), "gradient-lines" or "none". Raises NotFoundError
+    when there is no hexagon or it is clipped by the border."""
+@overload
+def detect_hexagon(
+    image: _ImageArg,
+    *,
+    polarity: Optional[_PolarityArg] = ...,
+    roi: Optional[Tuple[int, int, int, int]] = None,
+    subpixel: Optional[_SubpixelArg] = ...,
+    return_report: Literal[True],
+) -> Tuple[_FloatArray, _DetectionReport]:
+    """With ``return_report=True``: (vertices, report dict)."""
 def detect_hexagon_batch(
-    images: Sequence[npt.NDArray[np.uint8]],
+    images: Sequence[_ImageArg],
     *,
     polarity: Optional[_PolarityArg] = ...,
     roi: Optional[Tuple[int, int, int, int]] = None,
     subpixel: Optional[_SubpixelArg] = ...,
-) -> List[Union[_FloatArray, BaseposeError]]: ...
-def decode_image_bytes(data: bytes) -> npt.NDArray[np.uint8]: ...
+) -> List[Union[_FloatArray, BaseposeError]]:
+    """``detect_hexagon`` on a list of images in parallel without the GIL: per image, the
+    (6, 2) vertices or the BaseposeError that image raised."""
+
+def decode_image_bytes(data: bytes) -> _Image:
+    """Decodes image file bytes (PNG, JPEG, PNM, TIFF, BMP) to an (H, W) uint8 gray image;
+    colour and 16-bit images are converted."""
 
 @final
 class Location:
-    """The base pose from one image: ref_from_base (metres), covariance, camera, vertices."""
+    """The base pose from one image: ref_from_base (metres), covariance, camera estimate,
+    vertices, planar pose and correction, the out-of-plane check. Compares equal; pickles."""
 
     @property
-    def base_pose(self) -> _FloatArray: ...
+    def base_pose(self) -> _FloatArray:
+        """ref_from_base (4x4, metres); the same as ``ref_from_base``."""
     @property
-    def base_covariance(self) -> _FloatArray: ...
+    def ref_from_base(self) -> _FloatArray:
+        """ref_from_base (4x4, metres): the base axes and origin in {R} (the frame-named
+        form of ``base_pose``)."""
     @property
-    def camera(self) -> CameraEstimate: ...
+    def base_covariance(self) -> _FloatArray:
+        """Covariance (6x6) of (dtheta, t) of the base pose (left rotation increment,
+        radians; then translation, metres)."""
     @property
-    def vertices(self) -> _FloatArray: ...
+    def camera(self) -> CameraEstimate:
+        """The camera estimate behind it."""
     @property
-    def planar(self) -> Tuple[float, float, float]: ...
+    def vertices(self) -> _FloatArray:
+        """The detected vertices (N, 2) in the order of the target points."""
     @property
-    def planar_std(self) -> Tuple[float, float, float]: ...
+    def planar(self) -> _Planar:
+        """The planar base pose (x, y, yaw): metres, radians."""
     @property
-    def correction(self) -> Optional[Tuple[float, float, float]]: ...
+    def planar_std(self) -> _Planar:
+        """Standard deviations of (x, y, yaw)."""
     @property
-    def out_of_plane(self) -> Dict[str, float]: ...
+    def correction(self) -> Optional[_Planar]:
+        """The planar correction (dx, dy, dyaw) against the config's commanded base pose, or
+        None without one: measured * delta = commanded."""
+    @property
+    def out_of_plane(self) -> _OutOfPlane:
+        """The out-of-plane health check: dz (m), roll, pitch, tilt (rad)."""
+    def to_dict(self) -> Dict[str, Any]:
+        """The location as a JSON-ready dict: ref_from_base, base_covariance, planar,
+        planar_std, correction, out_of_plane, vertices and camera (as
+        ``CameraEstimate.to_dict``)."""
+    def __eq__(self, other: object, /) -> bool: ...
+    def __ne__(self, other: object, /) -> bool: ...
 
 @final
 class Locator:
-    """The base locator of a config (a path to a TOML/JSON file, or a dict)."""
+    """The base locator of a config: a path (str or os.PathLike) to a TOML/JSON file, or a
+    dict of the same schema (docs/config.md). A dict error names the field
+    (``camera.width: invalid type ...``). Pickles its parts (no file is read on unpickling)."""
 
-    def __new__(cls, config: Any) -> "Locator": ...
+    def __new__(cls, config: Union[_Path, Dict[str, Any]]) -> "Locator": ...
     @property
-    def dof(self) -> int: ...
-    def locate(self, image: npt.NDArray[np.uint8], joints: _ArrayLike) -> Location: ...
-    def locate_pixels(self, pixels: _ArrayLike, joints: _ArrayLike) -> Location: ...
+    def dof(self) -> int:
+        """The arm's degrees of freedom."""
+    @property
+    def sensor(self) -> Sensor:
+        """The camera's pixel grid."""
+    @property
+    def chain(self) -> SerialChain:
+        """The arm from the base link to the hand link."""
+    @property
+    def hand_from_camera(self) -> _FloatArray:
+        """hand_from_camera (4x4): the hand-eye transform."""
+    @property
+    def target_points(self) -> _FloatArray:
+        """The target's model points (N, 3) in {R}, metres."""
+    @property
+    def known_intrinsics(self) -> Optional[Tuple[float, float]]:
+        """The config's known (focal_mm, scale), or None when estimated per image."""
+    @property
+    def sigma_px(self) -> Optional[float]:
+        """The config's pixel noise sigma (px), or None (estimated from the residual)."""
+    def locate(self, image: _ImageArg, joints: _ArrayLike) -> Location:
+        """Locates the base from an image ((H, W) uint8 array or an image file path, str or
+        os.PathLike) and the joint values (dof,)."""
+    def locate_pixels(self, pixels: _ArrayLike, joints: _ArrayLike) -> Location:
+        """Locates the base from pixels (N, 2) already in the order of the target points."""
 
 @final
 class BaseEstimate:
-    """The fused base pose of several views taken while the base stands still."""
+    """The fused base pose of several views taken while the base stands still. Compares
+    equal; pickles."""
 
     @property
-    def base_pose(self) -> _FloatArray: ...
+    def base_pose(self) -> _FloatArray:
+        """ref_from_base (4x4); the same as ``ref_from_base``."""
     @property
-    def covariance(self) -> _FloatArray: ...
+    def ref_from_base(self) -> _FloatArray:
+        """ref_from_base (4x4): the base axes and origin in {R}."""
     @property
-    def covariance_parts(self) -> Dict[str, _FloatArray]: ...
+    def covariance(self) -> _FloatArray:
+        """Total covariance (6x6) of (dtheta, t) of the base."""
     @property
-    def focal_mm(self) -> float: ...
+    def covariance_parts(self) -> _CovarianceParts:
+        """The pixel-noise, joint-noise and hand-eye parts of ``covariance`` (6x6 each)."""
     @property
-    def scale(self) -> float: ...
+    def focal_mm(self) -> float:
+        """The shared focal length (mm)."""
     @property
-    def planar(self) -> Tuple[float, float, float]: ...
+    def scale(self) -> float:
+        """The shared scale factor S."""
     @property
-    def planar_std(self) -> Tuple[float, float, float]: ...
+    def planar(self) -> _Planar:
+        """The planar base pose (x, y, yaw)."""
     @property
-    def planar_covariance(self) -> _FloatArray: ...
+    def planar_std(self) -> _Planar:
+        """Standard deviations of (x, y, yaw)."""
     @property
-    def correction(self) -> Optional[Tuple[float, float, float]]: ...
+    def planar_covariance(self) -> _FloatArray:
+        """Covariance (3x3) of (x, y, yaw)."""
     @property
-    def camera_estimates(self) -> List[CameraEstimate]: ...
+    def correction(self) -> Optional[_Planar]:
+        """The planar correction (dx, dy, dyaw) against ``commanded``, or None."""
     @property
-    def camera_poses(self) -> List[_FloatArray]: ...
+    def camera_estimates(self) -> List[CameraEstimate]:
+        """Every view's own single-view camera estimate."""
     @property
-    def view_rms_px(self) -> List[float]: ...
+    def camera_poses(self) -> List[_FloatArray]:
+        """Every view's ref_from_camera (4x4) under the fused base; the same as ``ref_from_cameras``."""
     @property
-    def rms_px(self) -> float: ...
+    def ref_from_cameras(self) -> List[_FloatArray]:
+        """Every view's ref_from_camera (4x4) under the fused base."""
     @property
-    def sigma_px(self) -> float: ...
+    def view_rms_px(self) -> List[float]:
+        """Every view's RMS reprojection distance (px) under the fused solution."""
     @property
-    def iterations(self) -> int: ...
+    def rms_px(self) -> float:
+        """RMS reprojection distance over all views (px)."""
+    @property
+    def sigma_px(self) -> float:
+        """The pixel sigma behind the covariance (given or estimated)."""
+    @property
+    def iterations(self) -> int:
+        """Levenberg-Marquardt iterations of the winning start."""
+    def to_dict(self) -> Dict[str, Any]:
+        """The estimate as a JSON-ready dict (the properties, ``ref_from_base`` and
+        ``ref_from_cameras`` for the poses, camera estimates as ``CameraEstimate.to_dict``)."""
+    def __eq__(self, other: object, /) -> bool: ...
+    def __ne__(self, other: object, /) -> bool: ...
 
 def locate_base_multi(
     object_points: _ArrayLike,
     observations: Sequence[Tuple[_ArrayLike, _ArrayLike]],
     sensor: Sensor,
     chain: SerialChain,
-    hand_to_camera: _ArrayLike,
+    hand_to_camera: Optional[_ArrayLike] = None,
     *,
+    hand_from_camera: Optional[_ArrayLike] = None,
     focal_mm: Optional[float] = None,
     scale: Optional[float] = None,
     sigma_px: Optional[float] = None,
@@ -450,38 +823,59 @@ def locate_base_multi(
     hand_eye_covariance: Optional[_ArrayLike] = None,
     distortion: Optional[_ArrayLike] = None,
     commanded: Optional[_ArrayLike] = None,
-) -> BaseEstimate: ...
+) -> BaseEstimate:
+    """The base pose from several views taken while the base stands still: one
+    ref_from_base (and, unless ``focal_mm``/``scale`` are given, one shared f and S)
+    minimising every reprojection error through the forward kinematics and
+    ``hand_from_camera`` (4x4; older name ``hand_to_camera``, the positional slot).
+    ``observations``: (pixels (N, 2), joints (dof,)) per view. The covariance carries the
+    pixel noise ``sigma_px``, joint noise ``joint_sigma`` and ``hand_eye_covariance``
+    (6x6); ``commanded`` (4x4) gives ``.correction``."""
 
 @final
 class ViewPlan:
-    """The planned arm configurations and the predicted (x, y, yaw) std."""
+    """The planned arm configurations and the predicted (x, y, yaw) std. Compares equal;
+    pickles."""
 
     @property
-    def joints(self) -> _FloatArray: ...
+    def joints(self) -> _FloatArray:
+        """The planned joint configurations (k, dof)."""
     @property
-    def predicted_std(self) -> Tuple[float, float, float]: ...
+    def predicted_std(self) -> _Planar:
+        """Predicted standard deviations of (x, y, yaw) from the planned views fused."""
     @property
-    def predicted_covariance(self) -> _FloatArray: ...
+    def predicted_covariance(self) -> _FloatArray:
+        """Predicted covariance (3x3) of (x, y, yaw)."""
     @property
-    def current_std(self) -> Optional[Tuple[float, float, float]]: ...
+    def current_std(self) -> Optional[_Planar]:
+        """The same for the single current view ``joints_now``; None when it does not see
+        the whole target."""
     @property
-    def objective(self) -> float: ...
+    def objective(self) -> float:
+        """The objective sx^2 + sy^2 + (L syaw)^2 of the plan."""
     @property
-    def current_objective(self) -> Optional[float]: ...
+    def current_objective(self) -> Optional[float]:
+        """The objective of the current view, or None."""
     @property
-    def yaw_length(self) -> float: ...
+    def yaw_length(self) -> float:
+        """The length L weighting the yaw."""
+    def to_dict(self) -> Dict[str, Any]:
+        """The plan as a JSON-ready dict (the properties; joints as k lists)."""
+    def __eq__(self, other: object, /) -> bool: ...
+    def __ne__(self, other: object, /) -> bool: ...
 
 def plan_views(
     object_points: _ArrayLike,
     sensor: Sensor,
     chain: SerialChain,
-    hand_to_camera: _ArrayLike,
-    ref_from_base: _ArrayLike,
-    joints_now: _ArrayLike,
+    hand_to_camera: Optional[_ArrayLike] = None,
+    ref_from_base: Optional[_ArrayLike] = None,
+    joints_now: Optional[_ArrayLike] = None,
     *,
     focal_mm: float,
     scale: float,
     sigma_px: float,
+    hand_from_camera: Optional[_ArrayLike] = None,
     k: int = 1,
     margin_px: float = 10.0,
     yaw_length: Optional[float] = None,
@@ -489,40 +883,70 @@ def plan_views(
     samples: int = 20000,
     seed: int = 1,
     distortion: Optional[_ArrayLike] = None,
-) -> ViewPlan: ...
+) -> ViewPlan:
+    """The k joint configurations (within the limits, the whole target ``margin_px`` inside
+    the image) that minimise the predicted planar base uncertainty sx^2 + sy^2 + (L syaw)^2
+    of the fused estimate by the Cramér-Rao bound for ``sigma_px``. ``hand_from_camera``
+    (older name ``hand_to_camera``, the positional slot), ``ref_from_base`` and
+    ``joints_now`` are required. Deterministic (``samples`` from ``seed``, then a compass
+    search); raises NotFoundError when no view is feasible."""
 
 @final
 class IntrinsicsCalibration:
-    """Shared intrinsics of several views, with a pose per view."""
+    """The shared intrinsics of several views of known targets, with a pose per view.
+    Compares equal; pickles."""
 
     @property
-    def focal_mm(self) -> float: ...
+    def focal_mm(self) -> float:
+        """The shared focal length in mm."""
     @property
-    def scale(self) -> float: ...
+    def scale(self) -> float:
+        """The shared scale factor S."""
     @property
-    def distortion(self) -> _FloatArray: ...
+    def distortion(self) -> _FloatArray:
+        """The shared distortion (k1, k2, p1, p2, k3), OpenCV order (zeros when not modelled)."""
     @property
-    def K(self) -> _FloatArray: ...
+    def K(self) -> _FloatArray:
+        """The pinhole matrix K (3x3) on the sensor."""
     @property
-    def poses(self) -> List[_FloatArray]: ...
+    def poses(self) -> List[_FloatArray]:
+        """ref_from_camera (4x4) of each view, in input order; the same as ``ref_from_cameras``."""
     @property
-    def rms_px(self) -> _FloatArray: ...
+    def ref_from_cameras(self) -> List[_FloatArray]:
+        """ref_from_camera (4x4) of each view, in input order."""
     @property
-    def rms_px_all(self) -> float: ...
+    def rms_px(self) -> _FloatArray:
+        """RMS reprojection distance (px) of each view, shape (V,)."""
     @property
-    def covariance(self) -> Optional[_FloatArray]: ...
+    def rms_px_all(self) -> float:
+        """RMS reprojection distance (px) over all points."""
     @property
-    def std(self) -> Optional[_FloatArray]: ...
+    def covariance(self) -> Optional[_FloatArray]:
+        """Covariance (7x7) of (focal_mm, scale, k1, k2, p1, p2, k3); zero rows for
+        parameters held fixed; None without degrees of freedom for sigma."""
     @property
-    def parameter_names(self) -> List[str]: ...
+    def std(self) -> Optional[_FloatArray]:
+        """Standard deviations (7,) of the shared parameters; None without a covariance."""
     @property
-    def sigma_px(self) -> Optional[float]: ...
+    def parameter_names(self) -> List[str]:
+        """Names of the shared parameters, the order of ``covariance`` and ``std``."""
     @property
-    def unobservable(self) -> bool: ...
+    def sigma_px(self) -> Optional[float]:
+        """The pixel noise sigma behind the covariance (given, or estimated from the residual)."""
     @property
-    def failed_starts(self) -> List[int]: ...
+    def unobservable(self) -> bool:
+        """True when some shared direction is not determined by the views."""
     @property
-    def report(self) -> Dict[str, Any]: ...
+    def failed_starts(self) -> List[int]:
+        """Indices of the views whose own estimate failed (they still took part)."""
+    @property
+    def report(self) -> _CalibrationReport:
+        """The joint refinement report (iterations, initial_cost, final_cost, stop)."""
+    def to_dict(self) -> Dict[str, Any]:
+        """The calibration as a JSON-ready dict (the properties, ``ref_from_cameras`` for
+        the poses, and the sensor)."""
+    def __eq__(self, other: object, /) -> bool: ...
+    def __ne__(self, other: object, /) -> bool: ...
 
 def calibrate_intrinsics(
     views: Sequence[Tuple[_ArrayLike, _ArrayLike]],
@@ -531,11 +955,56 @@ def calibrate_intrinsics(
     distortion: Union[None, _DistortionModelArg, _ArrayLike] = None,
     sigma_px: Optional[float] = None,
     max_iterations: Optional[int] = None,
-) -> IntrinsicsCalibration: ...
+) -> IntrinsicsCalibration:
+    """Multi-image calibration of one f and S (and optionally distortion) shared by several
+    views of known targets, with a pose per view. ``views``: (object_points (N, 3), pixels
+    (N, 2)) pairs, at least 6 points each. ``distortion``: None, 5 coefficients (held
+    fixed), or "radial" / "radial+tangential" / "full" to estimate. A bad view raises with
+    its index."""
+
+@overload
+def calibrate_hand_eye(
+    *,
+    base_from_hand: Sequence[_ArrayLike],
+    ref_from_camera: Sequence[_ArrayLike],
+    method: Optional[_HandEyeMethodArg] = ...,
+    full_output: Literal[False] = False,
+) -> _FloatArray:
+    """Eye-in-hand calibration AX = XB with the base standing still and the target fixed:
+    hand_from_camera (4x4) from equal-length lists of 4x4 ``base_from_hand`` (forward
+    kinematics; older name ``base_to_hand``) and ``ref_from_camera`` (camera estimates;
+    older name ``camera_poses``). ``method`` "tsai" (default), "park" or "refined". Raises
+    DegenerateError when the motions turn by less than 1 degree or about one axis only."""
+@overload
+def calibrate_hand_eye(
+    *,
+    base_from_hand: Sequence[_ArrayLike],
+    ref_from_camera: Sequence[_ArrayLike],
+    method: Optional[_HandEyeMethodArg] = ...,
+    full_output: Literal[True],
+) -> _HandEyeOutput:
+    """With ``full_output=True``: a dict with the transform and the diagnostics."""
+@overload
 def calibrate_hand_eye(
     base_to_hand: Sequence[_ArrayLike],
     camera_poses: Sequence[_ArrayLike],
     method: Optional[_HandEyeMethodArg] = ...,
     *,
-    full_output: bool = False,
-) -> Any: ...
+    full_output: Literal[False] = False,
+) -> _FloatArray:
+    """The same positionally (base_from_hand, ref_from_camera) or under the older names
+    ``base_to_hand`` and ``camera_poses``."""
+@overload
+def calibrate_hand_eye(
+    base_to_hand: Sequence[_ArrayLike],
+    camera_poses: Sequence[_ArrayLike],
+    method: Optional[_HandEyeMethodArg] = ...,
+    *,
+    full_output: Literal[True],
+) -> _HandEyeOutput:
+    """The same under the older names, with the diagnostics."""
+
+def _unpickle(class_name: str, state: bytes) -> object:
+    """Rebuilds a pickled basepose object (what the classes' ``__reduce__`` names; not for direct use)."""
+
+# pyo3 builds __all__ of the extension at import; the stub lists the names themselves.

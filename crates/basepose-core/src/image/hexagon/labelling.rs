@@ -28,6 +28,7 @@ impl Default for MatchOptions {
 /// One cyclic labelling that was tried: model point k ↔ detected vertex
 /// `(shift + k) mod N`, or `(shift − k) mod N` when `reversed`.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Labelling {
     /// Detected index of model point 0.
     pub shift: usize,
@@ -39,6 +40,7 @@ pub struct Labelling {
 
 /// The chosen correspondence between model points and detected vertices.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub struct VertexMatch {
     /// `order[k]` = index of the detected vertex matched to model point k.

@@ -126,6 +126,7 @@ impl Default for DetectOptions {
 
 /// The fit of one side (from corner i to corner i + 1).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub struct SideFit {
     /// RMS of the grey-level residuals of the edge model (or, for gradient lines, the
@@ -145,6 +146,7 @@ pub struct SideFit {
 
 /// What a detection found, so that a caller can reject a bad frame.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub struct DetectionReport {
     /// The chosen candidate's score in [0, 1].
@@ -169,6 +171,7 @@ pub struct DetectionReport {
 
 /// A detected hexagon.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub struct Detection {
     /// The six corners in pixels, counter-clockwise on the screen, from the topmost.

@@ -7,6 +7,7 @@ use super::*;
 /// A rigid transform as plain column arrays: the hot loop's own type, so that every index
 /// is a constant and the compiler unrolls it (converted to [`Pose`] at the boundary).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) struct Frame {
     /// Rotation columns.
     pub(crate) r: [[f64; 3]; 3],
@@ -58,6 +59,7 @@ impl Frame {
 /// (rpy in quarter turns, the `Rx(±π/2)` of a DH twist) is snapped to its exact signed
 /// permutation, so that `acc · F` is exact (products with 0 and ±1).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) struct Fixed {
     pub(crate) frame: Frame,
     /// Column j of the rotation is `sign_j · e_{index_j}` (a signed permutation).
@@ -137,6 +139,7 @@ impl Fixed {
 /// How a joint moves its frame. The `f64` of an axis-aligned joint is the sign of its
 /// axis (±1), folded into the joint variable; a general axis is a unit vector.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) enum Motion {
     RotX(f64),
     RotY(f64),
@@ -251,6 +254,7 @@ impl Motion {
 
 /// One step of the full chain description (used for link frames).
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) enum Step {
     Fixed(Pose),
     Joint(usize),
@@ -261,6 +265,7 @@ pub(crate) enum Step {
 /// angle starts at `offset` (a fixed rotation about the joint's own axis folded in,
 /// [`fold_about_axis`]; 0 otherwise).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) struct HotJoint {
     pub(crate) before: Fixed,
     pub(crate) motion: Motion,

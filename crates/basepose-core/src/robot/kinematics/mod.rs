@@ -93,6 +93,7 @@ pub const MAX_PATH_JOINTS: usize = 1024;
 
 /// The kind of a moving joint.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub enum JointKind {
     /// Rotation about the axis, within limits (radians).
@@ -131,6 +132,7 @@ impl FkOptions {
 /// (revolute, continuous) and metres (prismatic), in the order of
 /// [`SerialChain::joint_names`] (from the base towards the tip).
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct SerialChain {
     names: Vec<String>,
     kinds: Vec<JointKind>,
