@@ -18,11 +18,14 @@ use crate::kinematics::PySerialChain;
 /// The base locator of a config: `config` is a path (str or os.PathLike) to a TOML/JSON
 /// file or a dict of the same schema (docs/config.md: [camera], [target], [arm],
 /// [hand_eye], [base], [noise]). `.locate(image, joints)` detects the target, estimates
-/// the camera and returns the base pose (ref_from_base, metres) as a `Location`.
+/// the camera and returns the base pose (ref_from_base, metres) as a `Location`; the
+/// joints default to the config's `arm.joints`.
 #[pyclass(name = "Locator", module = "basepose", frozen)]
 #[derive(Debug)]
 pub struct PyLocator {
     inner: Locator,
+    /// The config's `arm.joints`, used when a call gives none.
+    default_joints: Option<Vec<f64>>,
 }
 
 /// What a pickled `Locator` holds: the parts it was built from, so that unpickling reads
@@ -37,6 +40,7 @@ type LocatorParts = (
     Option<Pose>,
     Option<f64>,
     f64,
+    Option<Vec<f64>>,
 );
 
 #[pymethods]
@@ -46,6 +50,7 @@ impl PyLocator {
         let (cfg, source) = crate::config::load(py, config)?;
         Ok(Self {
             inner: cfg.locator(&source).py_err()?,
+            default_joints: cfg.arm.as_ref().and_then(|a| a.joints.clone()),
         })
     }
 
@@ -90,11 +95,24 @@ impl PyLocator {
         self.inner.sigma_px()
     }
 
+    /// The config's default joint values (`arm.joints`, dof,), or None.
+    #[getter]
+    fn joints<'py>(&self, py: Python<'py>) -> Option<Bound<'py, numpy::PyArray1<f64>>> {
+        self.default_joints.as_ref().map(|q| crate::convert::to_array1(py, q))
+    }
+
     /// Locates the base from an image (an (H, W) uint8 array, or the path of an image
-    /// file, str or os.PathLike) and the joint values (dof,).
-    fn locate(&self, py: Python<'_>, image: &Bound<'_, PyAny>, joints: &Bound<'_, PyAny>) -> PyResult<PyLocation> {
+    /// file, str or os.PathLike) and the joint values (dof,), by default the config's
+    /// `arm.joints`.
+    #[pyo3(signature = (image, joints=None))]
+    fn locate(
+        &self,
+        py: Python<'_>,
+        image: &Bound<'_, PyAny>,
+        joints: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<PyLocation> {
         let img = image_arg(image, "image")?;
-        let q = vector(joints, "joints", None)?;
+        let q = self.joints_arg(joints)?;
         let loc = &self.inner;
         let l = py.detach(|| loc.locate(&img, &q)).py_err()?;
         Ok(PyLocation {
@@ -103,15 +121,17 @@ impl PyLocator {
         })
     }
 
-    /// Locates the base from pixels (N, 2) already in the order of the target points.
+    /// Locates the base from pixels (N, 2) already in the order of the target points;
+    /// joints as in `locate`.
+    #[pyo3(signature = (pixels, joints=None))]
     fn locate_pixels(
         &self,
         py: Python<'_>,
         pixels: &Bound<'_, PyAny>,
-        joints: &Bound<'_, PyAny>,
+        joints: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<PyLocation> {
         let px = crate::convert::points2(pixels, "pixels")?;
-        let q = vector(joints, "joints", None)?;
+        let q = self.joints_arg(joints)?;
         let loc = &self.inner;
         let l = py.detach(|| loc.locate_pixels(&px, &q)).py_err()?;
         Ok(PyLocation {
@@ -156,6 +176,7 @@ impl PyLocator {
             l.commanded_ref_from_base().copied(),
             l.sigma_px(),
             l.floor_height(),
+            self.default_joints.clone(),
         );
         crate::state::reduce(py, "Locator", &parts)
     }
@@ -164,7 +185,7 @@ impl PyLocator {
 impl PyLocator {
     /// The object a pickle of `Locator` holds.
     pub fn from_state(state: &[u8]) -> PyResult<Self> {
-        let (kind, sensor, intrinsics, points, chain, hand_from_camera, commanded, sigma_px, floor): LocatorParts =
+        let (kind, sensor, intrinsics, points, chain, hand_from_camera, commanded, sigma_px, floor, default_joints): LocatorParts =
             crate::state::decode("Locator", state)?;
         if kind != "hexagon" {
             return Err(crate::errors::invalid(
@@ -178,7 +199,19 @@ impl PyLocator {
             .with_commanded(commanded)
             .with_sigma_px(sigma_px)
             .with_floor_height(floor);
-        Ok(Self { inner })
+        Ok(Self { inner, default_joints })
+    }
+
+    /// The joints given, or the config's; an error naming `joints` when neither.
+    fn joints_arg(&self, joints: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<f64>> {
+        match (joints.filter(|j| !j.is_none()), &self.default_joints) {
+            (Some(j), _) => vector(j, "joints", None),
+            (None, Some(q)) => Ok(q.clone()),
+            (None, None) => Err(crate::errors::invalid(
+                "joints",
+                "not given, and the config has no arm.joints to default to",
+            )),
+        }
     }
 }
 

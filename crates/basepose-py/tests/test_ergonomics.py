@@ -2,6 +2,7 @@
 pool), JSON-ready to_dict(), paths as os.PathLike, frame-named argument and property
 aliases beside the older names, and dict config errors that name the field."""
 
+import copy
 import json
 import math
 import multiprocessing
@@ -163,6 +164,7 @@ def test_pickle_round_trips_every_class(location):
     dh = bp.SerialChain.from_dh([{"a": 0.1, "alpha": 0.0, "d": 0.0, "theta": 0.0}])
     assert math.isinf(dh.upper[0]) and assert_round_trip(dh) == dh
     assert assert_round_trip(res) == res
+    assert copy.deepcopy(res) == res and copy.copy(est) == est
     fused_est, _, _ = fused(location)
     assert assert_round_trip(fused_est) == fused_est
     cal = chessboard_calibration()
@@ -181,6 +183,8 @@ def test_pickled_locator_locates_the_same(location):
     loc, res, img, q = location
     back = assert_round_trip(loc)
     assert back.locate(img, q) == res
+    # The dict's floats are the file's to the bit (json.dumps -> serde_json round trip).
+    assert bp.Locator(CONFIG).locate(img, q) == res
     # Built from a file (its URDF read then): the unpickled copy locates the same.
     from_file = bp.Locator(CONFIG)
     assert pickle.loads(pickle.dumps(from_file)).locate(img, q) == from_file.locate(img, q)
@@ -342,3 +346,20 @@ def test_dict_config_errors_name_the_field_not_a_line():
     assert bp.Locator(as_numpy).dof == 5
     with pytest.raises(TypeError, match="not a number, string, list or dict"):
         bp.Locator({**cfg, "bogus": object()})
+
+
+# Joints from the config
+
+
+def test_locate_takes_the_config_joints_by_default(location):
+    loc, res, img, q = location
+    np.testing.assert_array_equal(loc.joints, q)
+    assert loc.locate(img) == res == loc.locate(img, None)
+    assert loc.locate_pixels(res.vertices) == loc.locate_pixels(res.vertices, q)
+    assert pickle.loads(pickle.dumps(loc)).locate(img) == res
+    cfg = config_dict()
+    no_joints = bp.Locator({**cfg, "arm": {k: v for k, v in cfg["arm"].items() if k != "joints"}})
+    assert no_joints.joints is None
+    with pytest.raises(bp.InvalidInputError, match="joints: not given"):
+        no_joints.locate(img)
+    assert no_joints.locate(img, q) == res

@@ -715,7 +715,8 @@ class Location:
 @final
 class Locator:
     """The base locator of a config: a path (str or os.PathLike) to a TOML/JSON file, or a
-    dict of the same schema (docs/config.md). A dict error names the field
+    dict of the same schema (docs/config.md); the joints default to its ``arm.joints``. A
+    dict error names the field
     (``camera.width: invalid type ...``). Pickles its parts (no file is read on unpickling)."""
 
     def __new__(cls, config: Union[_Path, Dict[str, Any]]) -> "Locator": ...
@@ -740,11 +741,16 @@ class Locator:
     @property
     def sigma_px(self) -> Optional[float]:
         """The config's pixel noise sigma (px), or None (estimated from the residual)."""
-    def locate(self, image: _ImageArg, joints: _ArrayLike) -> Location:
+    @property
+    def joints(self) -> Optional[_FloatArray]:
+        """The config's default joint values (``arm.joints``, (dof,)), or None."""
+    def locate(self, image: _ImageArg, joints: Optional[_ArrayLike] = None) -> Location:
         """Locates the base from an image ((H, W) uint8 array or an image file path, str or
-        os.PathLike) and the joint values (dof,)."""
-    def locate_pixels(self, pixels: _ArrayLike, joints: _ArrayLike) -> Location:
-        """Locates the base from pixels (N, 2) already in the order of the target points."""
+        os.PathLike) and the joint values (dof,), by default the config's ``arm.joints``
+        (InvalidInputError naming ``joints`` when neither is there)."""
+    def locate_pixels(self, pixels: _ArrayLike, joints: Optional[_ArrayLike] = None) -> Location:
+        """Locates the base from pixels (N, 2) already in the order of the target points;
+        joints as in ``locate``."""
 
 @final
 class BaseEstimate:
