@@ -317,7 +317,10 @@ class Sensor:
         dy: float,
         cx: Optional[float] = None,
         cy: Optional[float] = None,
-    ) -> "Sensor": ...
+    ) -> "Sensor":
+        """A sensor of ``width`` x ``height`` pixels of pitch ``dx``, ``dy`` (mm/px) with its
+        centre at (``cx``, ``cy``) px (default: the grid centre). Raises InvalidInputError
+        for a non-positive size or pitch."""
     @staticmethod
     def paper() -> "Sensor":
         """The paper's camera: 768 x 494, dx = 0.0085 mm, dy = 0.0098 mm, centre (384, 247)."""
@@ -719,7 +722,9 @@ class Locator:
     dict error names the field
     (``camera.width: invalid type ...``). Pickles its parts (no file is read on unpickling)."""
 
-    def __new__(cls, config: Union[_Path, Dict[str, Any]]) -> "Locator": ...
+    def __new__(cls, config: Union[_Path, Dict[str, Any]]) -> "Locator":
+        """The locator of ``config``: a TOML/JSON file path (str or os.PathLike) or a dict.
+        Raises ConfigError naming the file (or the dict's field) and the problem."""
     @property
     def dof(self) -> int:
         """The arm's degrees of freedom."""
