@@ -30,18 +30,20 @@ pub struct PyLocator {
 
 /// What a pickled `Locator` holds: the parts it was built from, so that unpickling reads
 /// no file (the URDF may not be there on another machine).
-type LocatorParts = (
-    String,
-    basepose_core::Sensor,
-    Option<basepose_core::Intrinsics>,
-    Vec<Vector3<f64>>,
-    basepose_core::SerialChain,
-    Pose,
-    Option<Pose>,
-    Option<f64>,
-    f64,
-    Option<Vec<f64>>,
-);
+#[derive(serde::Serialize, serde::Deserialize)]
+struct LocatorParts {
+    /// The target's kind (only "hexagon" is rebuilt).
+    target_kind: String,
+    target_points: Vec<Vector3<f64>>,
+    sensor: basepose_core::Sensor,
+    intrinsics: Option<basepose_core::Intrinsics>,
+    chain: basepose_core::SerialChain,
+    hand_from_camera: Pose,
+    commanded_ref_from_base: Option<Pose>,
+    sigma_px: Option<f64>,
+    floor_height: f64,
+    default_joints: Option<Vec<f64>>,
+}
 
 #[pymethods]
 impl PyLocator {
@@ -166,18 +168,18 @@ impl PyLocator {
     /// pose, sigma, floor), not the config: unpickling reads no file.
     fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
         let l = &self.inner;
-        let parts: LocatorParts = (
-            l.target().kind().to_string(),
-            *l.sensor(),
-            l.intrinsics().copied(),
-            l.target_points().to_vec(),
-            l.chain().clone(),
-            *l.hand_from_camera(),
-            l.commanded_ref_from_base().copied(),
-            l.sigma_px(),
-            l.floor_height(),
-            self.default_joints.clone(),
-        );
+        let parts = LocatorParts {
+            target_kind: l.target().kind().to_string(),
+            target_points: l.target_points().to_vec(),
+            sensor: *l.sensor(),
+            intrinsics: l.intrinsics().copied(),
+            chain: l.chain().clone(),
+            hand_from_camera: *l.hand_from_camera(),
+            commanded_ref_from_base: l.commanded_ref_from_base().copied(),
+            sigma_px: l.sigma_px(),
+            floor_height: l.floor_height(),
+            default_joints: self.default_joints.clone(),
+        };
         crate::state::reduce(py, "Locator", &parts)
     }
 }
@@ -185,21 +187,24 @@ impl PyLocator {
 impl PyLocator {
     /// The object a pickle of `Locator` holds.
     pub fn from_state(state: &[u8]) -> PyResult<Self> {
-        let (kind, sensor, intrinsics, points, chain, hand_from_camera, commanded, sigma_px, floor, default_joints): LocatorParts =
-            crate::state::decode("Locator", state)?;
+        let p: LocatorParts = crate::state::decode("Locator", state)?;
+        let kind = p.target_kind;
         if kind != "hexagon" {
             return Err(crate::errors::invalid(
                 "Locator",
                 format!("a pickled target of kind {kind:?} is not known to this basepose version"),
             ));
         }
-        let inner = Locator::new(sensor, points, chain, hand_from_camera)
+        let inner = Locator::new(p.sensor, p.target_points, p.chain, p.hand_from_camera)
             .py_err()?
-            .with_intrinsics_opt(intrinsics)
-            .with_commanded(commanded)
-            .with_sigma_px(sigma_px)
-            .with_floor_height(floor);
-        Ok(Self { inner, default_joints })
+            .with_intrinsics_opt(p.intrinsics)
+            .with_commanded(p.commanded_ref_from_base)
+            .with_sigma_px(p.sigma_px)
+            .with_floor_height(p.floor_height);
+        Ok(Self {
+            inner,
+            default_joints: p.default_joints,
+        })
     }
 
     /// The joints given, or the config's; an error naming `joints` when neither.
