@@ -166,9 +166,13 @@ impl PyViewPlan {
 impl PyViewPlan {
     /// The object a pickle of `ViewPlan` holds.
     pub fn from_state(state: &[u8]) -> PyResult<Self> {
-        Ok(Self {
-            inner: crate::state::decode("ViewPlan", state)?,
-        })
+        let inner: ViewPlan = crate::state::decode("ViewPlan", state)?;
+        // `joints` is one (k, dof) array: a state with rows of other lengths is refused.
+        let dof = inner.joints.first().map_or(0, Vec::len);
+        if inner.joints.iter().any(|row| row.len() != dof) {
+            return Err(invalid("ViewPlan", "the pickled joint rows differ in length"));
+        }
+        Ok(Self { inner })
     }
 }
 

@@ -199,6 +199,42 @@ def test_pickle_of_a_foreign_state_names_the_class():
         _unpickle("Nope", b"")
 
 
+def test_corrupted_states_raise_and_never_panic(location):
+    """Bytes flipped in a pickled state: a BaseposeError or a working object, never a Rust
+    panic (the chain's hot-path caches are rebuilt from its checked description)."""
+    from basepose._basepose import _unpickle
+
+    loc, res, img, q = location
+    rng = np.random.default_rng(7)
+    outcomes = {"refused": 0, "usable": 0}
+    for obj in (loc.chain, plan(location), res, loc):
+        _, (name, state) = obj.__reduce__()
+        for _ in range(400):
+            b = bytearray(state)
+            for i in rng.integers(0, len(b), rng.integers(1, 4)):
+                b[i] = rng.integers(0, 256)
+            try:
+                back = _unpickle(name, bytes(b))
+            except bp.BaseposeError:
+                outcomes["refused"] += 1
+                continue
+            try:
+                if isinstance(back, bp.SerialChain):
+                    z = np.zeros(back.dof)
+                    back.fk(z, allow_outside_limits=True)
+                    back.link_frames(z, allow_outside_limits=True)
+                    back.jacobian(z, allow_outside_limits=True)
+                elif isinstance(back, bp.Locator):
+                    back.locate_pixels(res.vertices, q)
+                else:
+                    properties(back)
+                    back.to_dict()
+            except bp.BaseposeError:
+                pass
+            outcomes["usable"] += 1
+    assert outcomes["refused"] > 0 and outcomes["usable"] > 0, outcomes
+
+
 def _locate_in_worker(args):
     locator, image, joints = args
     return locator.locate(image, joints)

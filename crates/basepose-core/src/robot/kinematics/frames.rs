@@ -7,7 +7,6 @@ use super::*;
 /// A rigid transform as plain column arrays: the hot loop's own type, so that every index
 /// is a constant and the compiler unrolls it (converted to [`Pose`] at the boundary).
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) struct Frame {
     /// Rotation columns.
     pub(crate) r: [[f64; 3]; 3],
@@ -59,7 +58,6 @@ impl Frame {
 /// (rpy in quarter turns, the `Rx(±π/2)` of a DH twist) is snapped to its exact signed
 /// permutation, so that `acc · F` is exact (products with 0 and ±1).
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) struct Fixed {
     pub(crate) frame: Frame,
     /// Column j of the rotation is `sign_j · e_{index_j}` (a signed permutation).
@@ -265,7 +263,6 @@ pub(crate) enum Step {
 /// angle starts at `offset` (a fixed rotation about the joint's own axis folded in,
 /// [`fold_about_axis`]; 0 otherwise).
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) struct HotJoint {
     pub(crate) before: Fixed,
     pub(crate) motion: Motion,

@@ -57,6 +57,8 @@ mod dh;
 pub mod examples;
 mod frames;
 mod lanes;
+#[cfg(feature = "serde")]
+mod serde_form;
 #[cfg(feature = "urdf")]
 mod urdf;
 
@@ -133,6 +135,10 @@ impl FkOptions {
 /// [`SerialChain::joint_names`] (from the base towards the tip).
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(try_from = "serde_form::ChainForm", into = "serde_form::ChainForm")
+)]
 pub struct SerialChain {
     names: Vec<String>,
     kinds: Vec<JointKind>,
