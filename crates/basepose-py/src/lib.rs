@@ -19,6 +19,7 @@ mod calibrate;
 mod camera;
 mod camera_file;
 mod choice;
+mod config;
 mod convert;
 mod errors;
 mod fuse;
@@ -31,6 +32,7 @@ mod parallel;
 mod plan;
 mod refine;
 mod rotation;
+mod state;
 
 use pyo3::prelude::*;
 
@@ -51,5 +53,6 @@ fn _basepose(m: &Bound<'_, PyModule>) -> PyResult<()> {
     interop::register(m)?;
     kinematics::register(m)?;
     rotation::register(m)?;
+    m.add_function(wrap_pyfunction!(state::unpickle, m)?)?;
     Ok(())
 }

@@ -137,6 +137,7 @@ impl Fixed {
 /// How a joint moves its frame. The `f64` of an axis-aligned joint is the sign of its
 /// axis (±1), folded into the joint variable; a general axis is a unit vector.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) enum Motion {
     RotX(f64),
     RotY(f64),
@@ -251,6 +252,7 @@ impl Motion {
 
 /// One step of the full chain description (used for link frames).
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) enum Step {
     Fixed(Pose),
     Joint(usize),

@@ -57,6 +57,8 @@ mod dh;
 pub mod examples;
 mod frames;
 mod lanes;
+#[cfg(feature = "serde")]
+mod serde_form;
 #[cfg(feature = "urdf")]
 mod urdf;
 
@@ -93,6 +95,7 @@ pub const MAX_PATH_JOINTS: usize = 1024;
 
 /// The kind of a moving joint.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub enum JointKind {
     /// Rotation about the axis, within limits (radians).
@@ -147,6 +150,11 @@ impl FkOptions {
 /// # Ok::<(), basepose_core::Error>(())
 /// ```
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(try_from = "serde_form::ChainForm", into = "serde_form::ChainForm")
+)]
 pub struct SerialChain {
     names: Vec<String>,
     kinds: Vec<JointKind>,
