@@ -1,8 +1,9 @@
 //! The whole job from image bytes: decode a 768×494 PNG of the paper's 150° view seen by
-//! the youBot-class arm, detect, label, estimate (f, S free and known), FK, base pose.
+//! the youBot-class arm, detect, label, estimate (f, S free and known), FK, base pose; and
+//! the health checks alone, whose cost is compared with the whole job in BENCHMARKS.md.
 #![allow(clippy::expect_used, clippy::unwrap_used)]
 use basepose::decode_image;
-use basepose::locate::Locator;
+use basepose::locate::{HealthChecks, Locator};
 use basepose::scene::ArmScene;
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
@@ -21,6 +22,19 @@ fn bench(c: &mut Criterion) {
             known
                 .locate(&decode_image(black_box(&png)).unwrap(), &s.joints)
                 .unwrap()
+        })
+    });
+    // The checks `locate` runs on its result (already included in the two benches above).
+    let l = known.locate(&img, &s.joints).unwrap();
+    let checks = HealthChecks::default();
+    c.bench_function("locate health checks", |b| {
+        b.iter(|| {
+            checks.evaluate(
+                black_box(&l.camera),
+                black_box(Some(0.01)),
+                black_box(&l.out_of_plane),
+                black_box(l.planar_std),
+            )
         })
     });
     c.bench_function("decode PNG 768x494", |b| {

@@ -123,7 +123,23 @@ EOF
   printf 'Park-Martin, refined on poses and refined on pixels; the planned view against the paper 150° view (500\n'
   printf 'trials each, measured against predicted).\n\n```\n'
   cat "$TARGET/accuracy-multi.txt"
-  printf '```\n\n### Normal equations of multi-view calibration\n\n'
+  printf '```\n\n### Cost of the health checks\n\n'
+  printf '`cargo bench --bench locate`: `locate health checks` (the checks alone, on the result of the\n'
+  printf 'known-intrinsics locate) against the whole `locate from PNG bytes (known f, S)`, which includes them\n'
+  printf '(the issue asks for less than 2 %%):\n\n'
+  python3 - "$TARGET/criterion" <<'PY' || true
+import json, pathlib, sys
+root = pathlib.Path(sys.argv[1])
+def median(name):
+    for f in root.glob("*/new/estimates.json"):
+        bench = json.loads((f.parent / "benchmark.json").read_text())
+        if bench.get("full_id") == name:
+            return json.loads(f.read_text())["median"]["point_estimate"]
+    return float("nan")
+c, l = median("locate health checks"), median("locate from PNG bytes (known f, S)")
+print(f"| health checks | locate (known f, S) | ratio |\n|---|---|---|\n| {c:.0f} ns | {l / 1e6:.2f} ms | {100 * c / l:.4f} % |")
+PY
+  printf '\n### Normal equations of multi-view calibration\n\n'
   printf 'Whole `calibrate_intrinsics` calls (`benches/calibrate.rs`, release): the arrow-structured normal\n'
   printf 'equations solved by the Schur complement on the shared block (the default) or by one dense Cholesky.\n'
   printf 'faer was not added: its dense solve would replace the dense column, which the Schur form already beats\n'

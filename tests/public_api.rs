@@ -71,3 +71,23 @@ fn targets_are_trait_objects() {
     assert_eq!(t.min_points(), 6);
     assert!(!t.is_planar());
 }
+
+#[test]
+fn health_checks_signatures() {
+    use basepose_core::{HealthChecks, HealthWarning, LocationStatus, OutOfPlane};
+    let _: fn(Locator, HealthChecks) -> Locator = Locator::with_checks;
+    let _: fn(&Locator) -> &HealthChecks = Locator::checks;
+    let _: fn(&HealthChecks, &CameraEstimate, Option<f64>, &OutOfPlane, (f64, f64, f64)) -> Vec<HealthWarning> =
+        HealthChecks::evaluate;
+    let _: fn(&HealthWarning) -> &'static str = HealthWarning::check;
+    let _: fn(&LocationStatus) -> &'static str = LocationStatus::name;
+    let _: fn(&Location) -> (&LocationStatus, &Vec<HealthWarning>) = |l| (&l.status, &l.warnings);
+    let e = Error::ImageSize {
+        width: 1536,
+        height: 988,
+        sensor_width: 768,
+        sensor_height: 494,
+    };
+    assert_eq!(e.kind(), ErrorKind::InvalidInput);
+    assert!(e.to_string().contains("1536×988") && e.to_string().contains("768×494"));
+}

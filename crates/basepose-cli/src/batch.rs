@@ -151,7 +151,11 @@ correction_dx_{n},correction_dy_{n},correction_dyaw_rad,camera_rms_px"
             Ok(l) => {
                 let (x, y, yaw) = l.planar;
                 let (sx, sy, syaw) = l.planar_std;
-                cells.push("ok".into());
+                cells.push(if l.warnings.is_empty() {
+                    "ok".into()
+                } else {
+                    quote(&format!("suspect: {}", crate::output::warnings_text(&l.warnings)))
+                });
                 cells.extend([u.of(x), u.of(y), yaw, u.of(sx), u.of(sy), syaw].map(num));
                 match l.correction {
                     Some((dx, dy, dyaw)) => cells.extend([u.of(dx), u.of(dy), dyaw].map(num)),
@@ -214,6 +218,7 @@ pub fn run(
     if files.is_empty() && orphans.is_empty() {
         return Err(Fail::usage(format!("--images {}: no image files", images.display())));
     }
+    crate::output::ensure_parent(out, "-o")?;
     let bar = if std::io::stderr().is_terminal() {
         let b = ProgressBar::new(files.len() as u64);
         if let Ok(style) = ProgressStyle::with_template("{bar:40} {pos}/{len} frames, {elapsed} (eta {eta})") {

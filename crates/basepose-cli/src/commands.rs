@@ -70,11 +70,33 @@ pub fn solve(config: &Path, pixels: &Path, format: Format, units: Option<LengthU
             points.len()
         )));
     }
-    let est = basepose_core::solve_lines(&points, &px, &sensor, &cfg.line_options()).processing(format!(
-        "solving {} with {}",
-        pixels.display(),
-        config.display()
-    ))?;
+    let context = format!("solving {} with {}", pixels.display(), config.display());
+    // Known intrinsics (camera.focal_mm or K): the pose-only maximum-likelihood estimate
+    // with f, S and distortion held; otherwise the linear line-plane solver.
+    let known = cfg
+        .known_intrinsics()
+        .usage(format!("config {}: [camera]", config.display()))?;
+    let est = match known {
+        Some(intr) => basepose_core::estimate_camera(
+            &points,
+            &px,
+            &sensor,
+            &basepose_core::EstimateOptions {
+                focal_mm: Some(intr.focal_mm),
+                scale: Some(intr.scale),
+                distortion: if intr.distortion.is_zero() {
+                    basepose_core::DistortionMode::None
+                } else {
+                    basepose_core::DistortionMode::Given(intr.distortion)
+                },
+                sigma_px: cfg.noise.map(|n| n.sigma_px),
+                line: cfg.line_options(),
+                ..Default::default()
+            },
+        ),
+        None => basepose_core::solve_lines(&points, &px, &sensor, &cfg.line_options()),
+    }
+    .processing(context)?;
     let units = Lengths::from_unit(cfg.target.units.metres(), cfg.target.units.name(), units);
     match format {
         Format::Json => println!("{}", output::estimate_json(&est, &units)),
@@ -88,32 +110,61 @@ pub(crate) fn locator(cfg: &Config, file: &Path) -> Result<Locator, Fail> {
     Ok(cfg.locator(file)?)
 }
 
-/// `basepose locate`.
-pub fn locate(
-    config: &Path,
-    image: &Path,
-    joints: Option<&str>,
-    annotate: Option<&Path>,
-    format: Format,
-    units: Option<LengthUnit>,
-) -> Result<(), Fail> {
+/// The inputs of `basepose locate`.
+pub struct LocateArgs<'a> {
+    /// `--config`.
+    pub config: &'a Path,
+    /// `--image`.
+    pub image: &'a Path,
+    /// `--joints` (default: the config's).
+    pub joints: Option<&'a str>,
+    /// `--annotate`.
+    pub annotate: Option<&'a Path>,
+    /// `--allow-suspect`: exit 0 for a suspect pose.
+    pub allow_suspect: bool,
+}
+
+/// `basepose locate`: the pose is printed first, then annotated; a suspect pose exits 3
+/// (after printing) unless `--allow-suspect`.
+pub fn locate(args: &LocateArgs<'_>, format: Format, units: Option<LengthUnit>) -> Result<(), Fail> {
+    let (config, image) = (args.config, args.image);
     let u = Lengths::from_metres(units);
     let cfg = Config::load(config)?;
     let loc = locator(&cfg, config)?;
-    let q = joints_or_config(joints, &cfg, config)?;
+    let q = joints_or_config(args.joints, &cfg, config)?;
     loc.chain().check_joints(&q, &Default::default()).usage("--joints")?;
-    let img = read_image(image).usage(format!("--image {}", image.display()))?;
-    let l = loc.locate(&img, &q).processing(format!("image {}", image.display()))?;
-    if let Some(path) = annotate {
-        let reproj = camera::project_points(
-            loc.sensor(),
-            &l.camera.intrinsics,
-            &l.camera.ref_from_camera,
-            loc.target_points(),
-        )
-        .processing("reprojecting the model")?;
-        crate::draw::annotate(&img, &l.vertices, &reproj, loc.sensor().cx, loc.sensor().cy, path)?;
+    if let Some(path) = args.annotate {
+        output::ensure_parent(path, "--annotate")?;
     }
+    let img = read_image(image).usage(format!("--image {}", image.display()))?;
+    let l = match loc.locate(&img, &q) {
+        Ok(l) => l,
+        // The wrong image for this config is a usage error, not a failure to locate.
+        Err(e @ basepose_core::Error::ImageSize { .. }) => {
+            return Err(Fail::usage(format!(
+                "--image {} with config {}: {e}",
+                image.display(),
+                config.display()
+            )))
+        }
+        Err(e) => return Err(Fail::processing(format!("image {}: {e}", image.display()))),
+    };
+    print_location(&l, image, format, &u);
+    if let Some(path) = args.annotate {
+        let a = crate::draw::Annotation::of_location(&loc, &l, &u)?;
+        crate::draw::annotate(&img, &a, path)?;
+    }
+    if !l.warnings.is_empty() && !args.allow_suspect {
+        return Err(Fail::suspect(format!(
+            "image {}: {} (--allow-suspect exits 0)",
+            image.display(),
+            output::warnings_text(&l.warnings)
+        )));
+    }
+    Ok(())
+}
+
+fn print_location(l: &basepose_core::Location, image: &Path, format: Format, u: &Lengths) {
     let (x, y, yaw) = (u.of(l.planar.0), u.of(l.planar.1), l.planar.2);
     let (sx, sy, syaw) = (u.of(l.planar_std.0), u.of(l.planar_std.1), l.planar_std.2);
     let correction = l.correction.map(|c| (u.of(c.0), u.of(c.1), c.2));
@@ -126,24 +177,31 @@ pub fn locate(
                 .collect();
             let doc = json!({
                 "image": image.display().to_string(),
+                "status": l.status.name(),
+                "warnings": l.warnings.iter().map(|w| w.to_string()).collect::<Vec<_>>(),
+                "failed_checks": l.warnings.iter().map(|w| w.check()).collect::<Vec<_>>(),
                 "units": n,
-                "ref_from_base": mat_json_in(&l.ref_from_base, &u),
+                "ref_from_base": mat_json_in(&l.ref_from_base, u),
                 "base_covariance_si": cov,
                 "planar": [x, y, yaw],
                 "planar_std": [sx, sy, syaw],
                 "correction": correction.map(|c| [c.0, c.1, c.2]),
                 "out_of_plane": {"dz": u.of(l.out_of_plane.dz), "roll": l.out_of_plane.roll, "pitch": l.out_of_plane.pitch},
                 "vertices": l.vertices.iter().map(|v| [v.x, v.y]).collect::<Vec<_>>(),
-                "camera": output::estimate_json(&l.camera, &u),
+                "camera": output::estimate_json(&l.camera, u),
             });
             println!("{doc}");
         }
         Format::Human => {
-            println!("base x, y       {x:.4}, {y:.4} {n}  (± {sx:.5}, {sy:.5} {n})");
+            println!("status          {}", l.status);
+            for w in &l.warnings {
+                println!("warning         {w}");
+            }
+            println!("base x          {}", output::with_std(x, sx, 4, n));
+            println!("base y          {}", output::with_std(y, sy, 4, n));
             println!(
-                "base yaw        {:.3} deg (± {:.3})",
-                yaw.to_degrees(),
-                syaw.to_degrees()
+                "base yaw        {}",
+                output::with_std(yaw.to_degrees(), syaw.to_degrees(), 3, "deg")
             );
             if let Some((dx, dy, dyaw)) = correction {
                 println!(
@@ -156,10 +214,9 @@ pub fn locate(
                 u.of(l.out_of_plane.dz),
                 l.out_of_plane.tilt.to_degrees()
             );
-            print!("{}", output::estimate_table(&l.camera, &u));
+            print!("{}", output::estimate_table(&l.camera, u));
         }
     }
-    Ok(())
 }
 
 /// The true camera a config describes at `joints`: its known intrinsics and
@@ -202,6 +259,7 @@ pub fn render(
     let loc = locator(&cfg, config)?;
     let q = joints_or_config(joints, &cfg, config)?;
     let (intr, ref_from_camera) = commanded_camera(&loc, &q, config, "render")?;
+    output::ensure_parent(out, "-o")?;
     let opts = RenderOptions {
         antialias: Antialias::Exact,
         noise_sigma: noise,

@@ -9,12 +9,12 @@ use basepose_core::crlb::crlb;
 use basepose_core::locate::{camera_to_base_jacobian, Locator};
 use basepose_core::rotation::rotation_angle;
 use basepose_core::scene::ArmScene;
-use basepose_core::{base, camera, lines, Pose};
+use basepose_core::{base, lines, Pose};
 use nalgebra::SMatrix;
 use serde_json::json;
 
 use crate::fail::{Fail, FailExt};
-use crate::output::Format;
+use crate::output::{self, Format};
 
 /// The simulated wheel slip: where the base really is, relative to where it was sent
 /// (x m, y m, yaw rad).
@@ -90,15 +90,9 @@ pub fn run(out: &Path, format: Format) -> Result<(), Fail> {
     };
     let (bound_free, bound_known) = (bound(false)?, bound(true)?);
     let true_correction = base::planar_correction(&commanded, &truth.ref_from_base);
-    let reproj = camera::project_points(
-        &view.sensor,
-        &located.camera.intrinsics,
-        &located.camera.ref_from_camera,
-        &view.points,
-    )
-    .processing("reprojecting the model")?;
     let png = out.join("demo.png");
-    crate::draw::annotate(&img, &located.vertices, &reproj, view.sensor.cx, view.sensor.cy, &png)?;
+    let annotation = crate::draw::Annotation::of_location(&locator, &located, &output::Lengths::from_metres(None))?;
+    crate::draw::annotate(&img, &annotation, &png)?;
     let input_png = out.join("demo_input.png");
     std::fs::write(&input_png, img.to_png().processing("encoding the input image")?)
         .processing(format!("cannot write {}", input_png.display()))?;
@@ -137,27 +131,32 @@ pub fn run(out: &Path, format: Format) -> Result<(), Fail> {
                 "  rendered with {IMAGE_NOISE} grey levels of noise; detected vertex error {vertex_rms:.4} px RMS"
             );
             println!("                          truth        linear       refined (f, S free)");
+            let std = located.camera.std().map_or(f64::NAN, |s| s[0]);
             println!(
-                "  focal length (mm)   {:>9.4}    {:>9.4}    {:>9.4} ± {:.4}",
+                "  focal length (mm)   {:>9.4}    {:>9.4}    {}",
                 view.intrinsics.focal_mm,
                 linear.intrinsics.focal_mm,
-                located.camera.intrinsics.focal_mm,
-                located.camera.std().map_or(f64::NAN, |s| s[0])
+                output::with_std(located.camera.intrinsics.focal_mm, std, 4, "")
             );
             println!(
                 "  scale factor S      {:>9.5}    {:>9.5}    {:>9.5}",
                 view.intrinsics.scale, linear.intrinsics.scale, located.camera.intrinsics.scale
             );
+            // One unit per row: the base position in mm, its std too.
             println!(
-                "  base x, y (m)       {tx:>7.4}, {ty:.4}                {x:>7.4}, {y:.4} (± {:.3}, {:.3} mm)",
-                located.planar_std.0 * mm,
-                located.planar_std.1 * mm
+                "  base x (mm)         {:>9.2}                 {}",
+                tx * mm,
+                output::with_std(x * mm, located.planar_std.0 * mm, 2, "")
             );
             println!(
-                "  base yaw (deg)      {:>9.3}                  {:>9.3} ± {:.3}",
+                "  base y (mm)         {:>9.2}                 {}",
+                ty * mm,
+                output::with_std(y * mm, located.planar_std.1 * mm, 2, "")
+            );
+            println!(
+                "  base yaw (deg)      {:>9.3}                 {}",
                 tyaw.to_degrees(),
-                yaw.to_degrees(),
-                located.planar_std.2.to_degrees()
+                output::with_std(yaw.to_degrees(), located.planar_std.2.to_degrees(), 3, "")
             );
             println!(
                 "  base position error (mm): linear {:.3}, refined {:.3} (Cramér-Rao {:.3}), known f and S {:.3} (Cramér-Rao {:.3})",

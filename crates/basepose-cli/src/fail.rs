@@ -1,7 +1,11 @@
 //! CLI failures with their exit status: 2 for usage or config errors, 1 for processing
-//! failures. The message is one line naming the file and the field or frame.
+//! failures, 3 for a result printed but suspect (a failed health check). The message is
+//! one line naming the file and the field or frame.
 
 use std::fmt;
+
+/// The exit status of a suspect result.
+pub const SUSPECT: i32 = 3;
 
 /// A failure of a command.
 #[derive(Debug)]
@@ -17,6 +21,13 @@ impl Fail {
     pub fn usage(message: impl Into<String>) -> Self {
         Self {
             code: 2,
+            message: message.into(),
+        }
+    }
+    /// A result that was printed but failed a health check (exit 3).
+    pub fn suspect(message: impl Into<String>) -> Self {
+        Self {
+            code: SUSPECT,
             message: message.into(),
         }
     }

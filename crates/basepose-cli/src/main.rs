@@ -24,7 +24,15 @@ use crate::output::Format;
 
 /// Where the base of a mobile manipulator really is, from one image of a known target.
 #[derive(Debug, Parser)]
-#[command(name = "basepose", version, about)]
+#[command(
+    name = "basepose",
+    version,
+    about,
+    after_help = "Exit status: 0 success; 1 processing failure (no target found, no solution); \
+2 usage or config error (bad argument, config field, file, image of another size than \
+[camera]); 3 a result printed but suspect (a health check of [checks] failed; \
+`locate --allow-suspect` exits 0)."
+)]
 struct Cli {
     /// Unit of the printed lengths (base pose, its std, corrections, FK, camera centre):
     /// m, cm or mm. Default: metres, and the target's unit for `solve`. Covariances
@@ -46,7 +54,9 @@ enum Command {
         #[arg(long, value_enum, default_value = "human")]
         format: Format,
     },
-    /// Camera estimate (f, S, pose) from pixel coordinates of the target points.
+    /// Camera estimate (f, S, pose) from pixel coordinates of the target points: the
+    /// linear line-plane solver, or with the config's known intrinsics (camera.focal_mm
+    /// or K) the pose-only maximum-likelihood estimate with f and S held.
     Solve {
         /// Config file (TOML, or JSON by extension).
         #[arg(long)]
@@ -69,9 +79,13 @@ enum Command {
         /// Joint values q1,q2,... (radians; default: arm.joints of the config).
         #[arg(long, allow_hyphen_values = true)]
         joints: Option<String>,
-        /// Write the image annotated with the detection and the reprojected model.
+        /// Write the image annotated with the detection and the reprojected model (its
+        /// folder is created).
         #[arg(long)]
         annotate: Option<PathBuf>,
+        /// Exit 0 even when a health check fails (the pose is still marked suspect).
+        #[arg(long)]
+        allow_suspect: bool,
         /// Output format.
         #[arg(long, value_enum, default_value = "human")]
         format: Format,
@@ -106,10 +120,11 @@ enum Command {
     /// The true camera is the config's (camera.focal_mm or K is required); its pose is the
     /// commanded base pose · arm joints · hand-eye when the config has an [arm], otherwise
     /// the paper's 150° view (Table 1) scaled to target.units. f and S are estimated.
+    /// Without --config: the paper's camera (f = 17.5 mm, S = 1), bolt and 150° view.
     Sweep {
-        /// Config file (TOML, or JSON by extension).
+        /// Config file (TOML, or JSON by extension); default: the paper's scene.
         #[arg(long)]
-        config: PathBuf,
+        config: Option<PathBuf>,
         /// Noise levels start:stop:step (stop included) or one level, in units of 1/4 px as
         /// in the paper: level n is noise of standard deviation n/4 px on each pixel
         /// coordinate, so 0:2:0.25 is σ = 0, 0.0625, ..., 0.5 px. Level 0 is skipped.
@@ -118,8 +133,8 @@ enum Command {
         /// Monte-Carlo trials per noise level.
         #[arg(long, default_value_t = 500, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
         trials: u32,
-        /// Output CSV, one row per noise level.
-        #[arg(short = 'o', long = "out")]
+        /// Output CSV, one row per noise level (its folder is created).
+        #[arg(short = 'o', long = "out", default_value = "out/sweep.csv")]
         out: PathBuf,
         /// Output PNG: rotation and translation panels (linear, refined, Cramér-Rao).
         #[arg(long)]
@@ -244,8 +259,19 @@ fn run(cli: Cli) -> Result<(), Fail> {
             image,
             joints,
             annotate,
+            allow_suspect,
             format,
-        } => commands::locate(&config, &image, joints.as_deref(), annotate.as_deref(), format, units),
+        } => commands::locate(
+            &commands::LocateArgs {
+                config: &config,
+                image: &image,
+                joints: joints.as_deref(),
+                annotate: annotate.as_deref(),
+                allow_suspect,
+            },
+            format,
+            units,
+        ),
         Command::Render {
             config,
             joints,
@@ -337,7 +363,11 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => {
-            eprintln!("basepose: error: {f}");
+            if f.code == fail::SUSPECT {
+                eprintln!("basepose: suspect: {f}");
+            } else {
+                eprintln!("basepose: error: {f}");
+            }
             ExitCode::from(u8::try_from(f.code).unwrap_or(1))
         }
     }

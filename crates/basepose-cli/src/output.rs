@@ -133,14 +133,9 @@ pub fn estimate_table(est: &CameraEstimate, units: &Lengths) -> String {
     let [a, b, g] = euler_zyz(&p.rotation).map(f64::to_degrees);
     let o = &est.observability;
     let std = est.std();
-    let pm = |i: usize| {
-        std.map_or(String::new(), |s| {
-            if s[i] > 0.0 {
-                format!(" ± {:.4}", s[i])
-            } else {
-                " (fixed)".into()
-            }
-        })
+    // The value with the digits its std shows (or its usual digits without a covariance).
+    let pm = |v: f64, i: usize, digits: usize, unit: &str| {
+        std.map_or(with_std(v, f64::NAN, digits, unit), |s| with_std(v, s[i], digits, unit))
     };
     let mut s = String::new();
     match &est.report {
@@ -154,8 +149,8 @@ pub fn estimate_table(est: &CameraEstimate, units: &Lengths) -> String {
         }
         None => s += &format!("estimate          linear ({})\n", est.method.name()),
     }
-    s += &format!("focal length      {:.4} mm{}\n", est.intrinsics.focal_mm, pm(0));
-    s += &format!("scale factor S    {:.5}{}\n", est.intrinsics.scale, pm(1));
+    s += &format!("focal length      {}\n", pm(est.intrinsics.focal_mm, 0, 4, "mm"));
+    s += &format!("scale factor S    {}\n", pm(est.intrinsics.scale, 1, 5, ""));
     s += &format!(
         "camera centre     ({:.4}, {:.4}, {:.4}) {}\n",
         units.of(t.x),
@@ -180,4 +175,88 @@ pub fn estimate_table(est: &CameraEstimate, units: &Lengths) -> String {
         s += "warning           some direction is not determined by this view (huge variance)\n";
     }
     s
+}
+
+/// The warnings of a located base on one line, separated by "; ".
+pub fn warnings_text(warnings: &[basepose_core::HealthWarning]) -> String {
+    warnings.iter().map(|w| w.to_string()).collect::<Vec<_>>().join("; ")
+}
+
+/// Creates the folder of an output file (nothing for a bare file name), before anything
+/// is computed, so that a missing folder neither fails late nor loses a result.
+pub fn ensure_parent(path: &std::path::Path, what: &str) -> Result<(), crate::fail::Fail> {
+    match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => std::fs::create_dir_all(dir).map_err(|e| {
+            crate::fail::Fail::usage(format!(
+                "{what} {}: cannot create {}: {e}",
+                path.display(),
+                dir.display()
+            ))
+        }),
+        _ => Ok(()),
+    }
+}
+
+/// `v` with `digits` significant digits in plain decimal, trailing zeros trimmed
+/// (`0.0625`, `169.123`); an exponent only for magnitudes below 1e-4 or from 1e9 on. Empty
+/// for a non-finite value (a CSV cell where every trial failed).
+pub fn sig(v: f64, digits: usize) -> String {
+    if !v.is_finite() {
+        return String::new();
+    }
+    if v == 0.0 {
+        return "0".into();
+    }
+    let magnitude = v.abs().log10().floor() as i32;
+    if !(-4..9).contains(&magnitude) {
+        return format!("{:.*e}", digits.saturating_sub(1), v);
+    }
+    let decimals = (digits as i32 - 1 - magnitude).max(0) as usize;
+    let s = format!("{v:.decimals$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
+/// A value and its standard deviation as `value ± std unit`, both with the decimals that
+/// show two significant digits of the std (`0.090145 ± 0.000012 m`); `value unit (fixed)`
+/// for a zero std, the value with `fallback` decimals when the std is not finite.
+pub fn with_std(v: f64, std: f64, fallback: usize, unit: &str) -> String {
+    let unit = if unit.is_empty() {
+        String::new()
+    } else {
+        format!(" {unit}")
+    };
+    if std == 0.0 {
+        return format!("{v:.fallback$}{unit} (fixed)");
+    }
+    if !(std.is_finite() && std > 0.0) {
+        return format!("{v:.fallback$}{unit}");
+    }
+    let decimals = (1 - std.log10().floor() as i32).clamp(0, 15) as usize;
+    format!("{v:.decimals$} ± {std:.decimals$}{unit}")
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn significant_digits() {
+        assert_eq!(sig(0.0625, 6), "0.0625");
+        assert_eq!(sig(169.1234567, 6), "169.123");
+        assert_eq!(sig(10598.0, 6), "10598");
+        assert_eq!(sig(2.0, 6), "2");
+        assert_eq!(sig(-0.5, 6), "-0.5");
+        assert_eq!(sig(1.5e-7, 3), "1.50e-7");
+        assert_eq!(sig(f64::NAN, 6), "");
+        assert_eq!(with_std(0.0901446848, 1.2e-5, 4, "m"), "0.090145 ± 0.000012 m");
+        assert_eq!(with_std(17.5, 0.0, 4, "mm"), "17.5000 mm (fixed)");
+        assert_eq!(with_std(-171.79, 0.37, 3, "deg"), "-171.79 ± 0.37 deg");
+        assert_eq!(with_std(3.0, 25.0, 3, ""), "3 ± 25");
+        assert_eq!(with_std(1.0, f64::NAN, 3, ""), "1.000");
+    }
 }

@@ -21,6 +21,25 @@ use crate::fail::{Fail, FailExt};
 use crate::output::{finite_or_null, Format};
 use crate::plot::{two_panels, Panel, Series};
 
+/// The scene of `basepose sweep` without `--config`: the paper's camera (Table 1: 768 × 494
+/// px, dx = 0.0085 mm, dy = 0.0098 mm, centre (384, 247), f = 17.5 mm, S = 1) and bolt
+/// head in cm, seen from the paper's 150° view (no `[arm]`).
+pub const PAPER_SCENE: &str = r#"
+[camera]
+width = 768
+height = 494
+dx = 0.0085
+dy = 0.0098
+cx = 384.0
+cy = 247.0
+focal_mm = 17.5
+scale = 1.0
+
+[target]
+units = "cm"
+points = [[0.0, 4.0, 0.42], [-4.0, 3.0, 0.42], [-5.0, -2.0, 0.32], [-1.0, -4.0, 0.40], [3.0, -3.0, 0.40], [4.0, 2.0, 0.25]]
+"#;
+
 /// Pixels per unit of the noise axis (the paper's 1/4 px).
 const PX_PER_NOISE_UNIT: f64 = 0.25;
 /// More levels than this is a typo, not a sweep.
@@ -29,8 +48,8 @@ const MAX_LEVELS: usize = 1000;
 /// The arguments of `basepose sweep`.
 #[derive(Debug)]
 pub struct SweepArgs {
-    /// Config file.
-    pub config: PathBuf,
+    /// Config file (`None`: the paper's scene, [`PAPER_SCENE`]).
+    pub config: Option<PathBuf>,
     /// `start:stop:step` (or one level) in units of 1/4 px.
     pub noise: String,
     /// Trials per level.
@@ -130,13 +149,10 @@ fn scene_of(cfg: &Config, file: &Path, joints: Option<&str>) -> Result<(Scene, &
     Ok((scene, source))
 }
 
-/// A CSV cell: non-finite figures (a level where every trial failed) are left empty.
+/// A CSV cell, six significant digits in plain decimal: non-finite figures (a level where
+/// every trial failed) are left empty.
 fn cell(v: f64) -> String {
-    if v.is_finite() {
-        format!("{v:.6e}")
-    } else {
-        String::new()
-    }
+    crate::output::sig(v, 6)
 }
 
 const CSV_HEADER: &str = "noise_quarter_px,sigma_px,trials,\
@@ -144,7 +160,7 @@ linear_rot_rms_deg,linear_rot_median_deg,linear_trans_rms_pct,linear_trans_media
 linear_f_rms_pct,linear_f_median_pct,linear_failures,\
 refined_rot_rms_deg,refined_rot_median_deg,refined_trans_rms_pct,refined_trans_median_pct,\
 refined_f_rms_pct,refined_f_median_pct,refined_failures,\
-crlb_rot_deg,crlb_trans_pct,crlb_f_pct,refined_nees_mean";
+crlb_rot_deg,crlb_trans_pct,crlb_f_pct,refined_nees_mean,refined_nees_median,refined_nees_coverage_95";
 
 fn csv(rows: &[(f64, SweepRow)]) -> String {
     let mut s = String::from(CSV_HEADER);
@@ -167,6 +183,8 @@ fn csv(rows: &[(f64, SweepRow)]) -> String {
             cell(100.0 * r.bound.translation_rel),
             cell(100.0 * r.bound.focal_rel),
             r.nees_mean.map_or(String::new(), cell),
+            r.nees_median.map_or(String::new(), cell),
+            r.nees_coverage_95.map_or(String::new(), cell),
         ]);
         let _ = writeln!(s, "{}", fields.join(","));
     }
@@ -194,6 +212,8 @@ fn row_json(level: f64, r: &SweepRow) -> serde_json::Value {
             "focal_pct": finite_or_null(100.0 * r.bound.focal_rel),
         },
         "refined_nees_mean": r.nees_mean.map(finite_or_null),
+        "refined_nees_median": r.nees_median.map(finite_or_null),
+        "refined_nees_coverage_95": r.nees_coverage_95.map(finite_or_null),
     })
 }
 
@@ -247,9 +267,21 @@ fn plot(path: &Path, rows: &[(f64, SweepRow)], trials: usize, gaussian: bool) ->
 
 /// `basepose sweep`.
 pub fn run(a: &SweepArgs) -> Result<(), Fail> {
-    let cfg = Config::load(&a.config)?;
+    // Every output folder before the computation: a missing one neither fails late nor
+    // loses the sweep.
+    crate::output::ensure_parent(&a.out, "-o")?;
+    if let Some(p) = &a.plot {
+        crate::output::ensure_parent(p, "--plot")?;
+    }
+    let (cfg, config) = match &a.config {
+        Some(path) => (Config::load(path)?, path.clone()),
+        None => {
+            let name = PathBuf::from("<built-in paper scene>");
+            (Config::parse(PAPER_SCENE, false, &name)?, name)
+        }
+    };
     let levels = parse_noise(&a.noise)?;
-    let (scene, source) = scene_of(&cfg, &a.config, a.joints.as_deref())?;
+    let (scene, source) = scene_of(&cfg, &config, a.joints.as_deref())?;
     let (zero, levels): (Vec<f64>, Vec<f64>) = levels.into_iter().partition(|&l| l == 0.0);
     if !zero.is_empty() {
         eprintln!("basepose: note: noise level 0 skipped (no noise to sweep; the estimates are exact there)");
@@ -260,7 +292,7 @@ pub fn run(a: &SweepArgs) -> Result<(), Fail> {
     let sigmas: Vec<f64> = levels.iter().map(|l| l * PX_PER_NOISE_UNIT).collect();
     let distortion = match cfg
         .distortion()
-        .usage(format!("config {}: [camera]", a.config.display()))?
+        .usage(format!("config {}: [camera]", config.display()))?
     {
         d if d.is_zero() => DistortionMode::None,
         d => DistortionMode::Given(d),
@@ -280,7 +312,7 @@ pub fn run(a: &SweepArgs) -> Result<(), Fail> {
         },
         check_global: false,
     };
-    let rows = sweep(&scene, &sigmas, &options).processing(format!("sweep of {}", a.config.display()))?;
+    let rows = sweep(&scene, &sigmas, &options).processing(format!("sweep of {}", config.display()))?;
     let rows: Vec<(f64, SweepRow)> = levels.into_iter().zip(rows).collect();
     std::fs::write(&a.out, csv(&rows)).processing(format!("cannot write {}", a.out.display()))?;
     if let Some(p) = &a.plot {
@@ -290,7 +322,7 @@ pub fn run(a: &SweepArgs) -> Result<(), Fail> {
         Format::Json => println!(
             "{}",
             json!({
-                "config": a.config.display().to_string(),
+                "config": config.display().to_string(),
                 "camera_pose": source,
                 "noise": if a.gaussian { "gaussian" } else { "uniform" },
                 "noise_unit_px": PX_PER_NOISE_UNIT,
@@ -302,7 +334,7 @@ pub fn run(a: &SweepArgs) -> Result<(), Fail> {
         Format::Human => {
             println!(
                 "sweep of {} ({source}), {} noise, {} trials per level",
-                a.config.display(),
+                config.display(),
                 if a.gaussian { "Gaussian" } else { "uniform" },
                 a.trials
             );

@@ -54,6 +54,76 @@ pub struct Config {
     pub noise: Option<NoiseConfig>,
     /// View planning (`basepose plan`).
     pub plan: Option<PlanConfig>,
+    /// Thresholds of the health checks of a located base.
+    pub checks: Option<ChecksConfig>,
+}
+
+/// `[checks]`: thresholds of the health checks of `locate` and `bp.Locator`
+/// ([`basepose_core::locate::HealthChecks`]); every field is optional, its default in
+/// `docs/config.md`. A value of `inf` (TOML) or a huge number turns a check off.
+#[derive(Debug, Clone, Copy, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChecksConfig {
+    /// Largest reprojection RMS, px.
+    pub max_rms_px: Option<f64>,
+    /// Largest reprojection RMS over `noise.sigma_px` (when given).
+    pub max_rms_over_sigma: Option<f64>,
+    /// Largest |height| of the base above `base.floor_height`, metres.
+    pub max_offset_m: Option<f64>,
+    /// Largest tilt of the base from level, degrees.
+    pub max_tilt_deg: Option<f64>,
+    /// Largest std of the base's x or y, metres.
+    pub max_position_std_m: Option<f64>,
+    /// Largest std of the base's yaw, degrees.
+    pub max_yaw_std_deg: Option<f64>,
+}
+
+impl ChecksConfig {
+    /// The thresholds, defaults filled in; a usage error naming the field (in `file`) for
+    /// a value that is NaN or not > 0.
+    pub fn health_checks(&self, file: &Path) -> Result<basepose_core::locate::HealthChecks> {
+        let mut c = basepose_core::locate::HealthChecks::default();
+        let fields = [
+            ("checks.max_rms_px", self.max_rms_px, &mut c.max_rms_px, 1.0),
+            (
+                "checks.max_rms_over_sigma",
+                self.max_rms_over_sigma,
+                &mut c.max_rms_over_sigma,
+                1.0,
+            ),
+            ("checks.max_offset_m", self.max_offset_m, &mut c.max_offset, 1.0),
+            (
+                "checks.max_tilt_deg",
+                self.max_tilt_deg,
+                &mut c.max_tilt,
+                1f64.to_radians(),
+            ),
+            (
+                "checks.max_position_std_m",
+                self.max_position_std_m,
+                &mut c.max_position_std,
+                1.0,
+            ),
+            (
+                "checks.max_yaw_std_deg",
+                self.max_yaw_std_deg,
+                &mut c.max_yaw_std,
+                1f64.to_radians(),
+            ),
+        ];
+        for (name, given, slot, to_internal) in fields {
+            if let Some(v) = given {
+                if v.is_nan() || v <= 0.0 {
+                    return Err(cfg_error(format!(
+                        "config {}: {name} = {v}: must be > 0 (inf turns the check off)",
+                        file.display()
+                    )));
+                }
+                *slot = v * to_internal;
+            }
+        }
+        Ok(c)
+    }
 }
 
 /// `[plan]`: options of the view planner ([`basepose_core::multiview::plan::plan_views`]); every field is
@@ -260,6 +330,7 @@ impl Config {
             m.parse::<basepose_core::LineMethod>()
                 .map_err(|e| cfg_error(format!("config {}: solver.method: {e}", path.display())))?;
         }
+        self.health_checks(path)?;
         Ok(())
     }
 
@@ -423,7 +494,14 @@ impl Config {
             .with_intrinsics_opt(intrinsics)
             .with_commanded(commanded)
             .with_sigma_px(self.noise.map(|n| n.sigma_px))
-            .with_floor_height(floor))
+            .with_floor_height(floor)
+            .with_checks(self.health_checks(file)?))
+    }
+
+    /// The health-check thresholds of `[checks]` (defaults where absent); `file` names the
+    /// config in errors.
+    pub fn health_checks(&self, file: &Path) -> Result<basepose_core::locate::HealthChecks> {
+        self.checks.unwrap_or_default().health_checks(file)
     }
 
     /// The view-planning options of `[plan]`, with the camera's (nominal) intrinsics and

@@ -276,6 +276,18 @@ pub enum Error {
         #[source]
         error: Box<Error>,
     },
+    /// An image whose size is not the sensor's: a resized image, or the wrong camera.
+    #[error("the image is {width}×{height} px but the camera (sensor) is {sensor_width}×{sensor_height} px: a resized image or the wrong camera config")]
+    ImageSize {
+        /// Image width (px).
+        width: u32,
+        /// Image height (px).
+        height: u32,
+        /// The sensor's width (px).
+        sensor_width: u32,
+        /// The sensor's height (px).
+        sensor_height: u32,
+    },
     /// An input over a size limit (image pixels, joints, points, clutter shapes): refused
     /// before it exhausts memory or time.
     #[error("{what} = {value} exceeds the limit of {limit}{how}")]
@@ -305,7 +317,8 @@ impl Error {
             | Error::ImageDecode { .. }
             | Error::JointCount { .. }
             | Error::JointLimit { .. }
-            | Error::TooLarge { .. } => ErrorKind::InvalidInput,
+            | Error::TooLarge { .. }
+            | Error::ImageSize { .. } => ErrorKind::InvalidInput,
             Error::DuplicatePoints { .. }
             | Error::Collinear { .. }
             | Error::RankDeficient { .. }

@@ -93,7 +93,7 @@ pub use calibrate::{calibrate_intrinsics, CalibrateOptions, CalibrationView, Int
 pub use camera::{Distortion, Intrinsics, Sensor};
 pub use crlb::{crlb, PrecisionSummary};
 pub use error::{Error, ErrorKind, Result};
-pub use locate::{Location, Locator};
+pub use locate::{HealthChecks, HealthWarning, Location, LocationStatus, Locator};
 pub use solve::estimate::{Observability, MAX_POINTS, MIN_POINTS};
 pub use target::{DetectContext, HexagonTarget, ObservationDetail, Target, TargetObservation};
 

@@ -53,6 +53,7 @@ pub struct Locator {
     commanded_ref_from_base: Option<Pose>,
     sigma_px: Option<f64>,
     floor_height: f64,
+    checks: HealthChecks,
 }
 
 /// The result of [`Locator::locate`].
@@ -79,6 +80,10 @@ pub struct Location {
     pub detection: Option<Detection>,
     /// The labelling (when located from an image).
     pub labelling: Option<VertexMatch>,
+    /// [`LocationStatus::Suspect`] when a health check failed ([`Locator::with_checks`]).
+    pub status: LocationStatus,
+    /// The failed health checks, each with its figure and limit; empty when `status` is ok.
+    pub warnings: Vec<HealthWarning>,
 }
 
 impl Locator {
@@ -119,6 +124,7 @@ impl Locator {
             commanded_ref_from_base: None,
             sigma_px: None,
             floor_height: 0.0,
+            checks: HealthChecks::default(),
         })
     }
 
@@ -151,6 +157,12 @@ impl Locator {
     /// The floor height in {R} for the out-of-plane health check.
     pub fn with_floor_height(mut self, floor_height: f64) -> Self {
         self.floor_height = floor_height;
+        self
+    }
+
+    /// The thresholds of the health checks (default [`HealthChecks::default`]).
+    pub fn with_checks(mut self, checks: HealthChecks) -> Self {
+        self.checks = checks;
         self
     }
 
@@ -190,6 +202,10 @@ impl Locator {
     pub fn floor_height(&self) -> f64 {
         self.floor_height
     }
+    /// The thresholds of the health checks.
+    pub fn checks(&self) -> &HealthChecks {
+        &self.checks
+    }
 
     /// A locator from checked parts (the synthetic scenes' constructor).
     #[cfg(any(test, feature = "testing"))]
@@ -213,6 +229,7 @@ impl Locator {
             commanded_ref_from_base,
             sigma_px,
             floor_height,
+            checks: HealthChecks::default(),
         }
     }
 
@@ -234,7 +251,12 @@ impl Locator {
         Ok(self.chain.base_from_tip(joints)? * self.hand_from_camera)
     }
 
-    /// Locates the base from pixels already in model order.
+    /// Locates the base from pixels already in model order. The result carries the health
+    /// checks' status and warnings ([`Locator::with_checks`]).
+    ///
+    /// # Errors
+    /// The errors of forward kinematics (joint count, limits), of [`estimate_camera`], and
+    /// [`Error::Degenerate`] when no covariance or a non-finite pose comes out.
     pub fn locate_pixels(&self, pixels: &[Vector2<f64>], joints: &[f64]) -> Result<Location> {
         let base_from_camera = self.base_from_camera(joints)?;
         let camera = estimate_camera(self.target_points(), pixels, &self.sensor, &self.estimate_options())?;
@@ -242,8 +264,21 @@ impl Locator {
     }
 
     /// Locates the base from an image: detection and labelling by the target, estimation,
-    /// kinematics.
+    /// kinematics, health checks.
+    ///
+    /// # Errors
+    /// [`Error::ImageSize`] for an image whose size is not the sensor's (a resized image or
+    /// the wrong camera); the errors of the target's detector and of
+    /// [`Locator::locate_pixels`].
     pub fn locate(&self, image: &GrayImage, joints: &[f64]) -> Result<Location> {
+        if (image.width, image.height) != (self.sensor.width, self.sensor.height) {
+            return Err(Error::ImageSize {
+                width: image.width,
+                height: image.height,
+                sensor_width: self.sensor.width,
+                sensor_height: self.sensor.height,
+            });
+        }
         let base_from_camera = self.base_from_camera(joints)?;
         let opts = self.estimate_options();
         let prior = self.commanded_ref_from_base.map(|b| b * base_from_camera);
@@ -320,7 +355,10 @@ impl Locator {
                 reason: "a non-finite value came out".into(),
             });
         }
+        let warnings = self.checks.evaluate(&camera, self.sigma_px, &out_of_plane, planar_std);
         Ok(Location {
+            status: LocationStatus::of(&warnings),
+            warnings,
             ref_from_base,
             base_covariance,
             camera,
@@ -336,6 +374,9 @@ impl Locator {
 }
 
 pub use crate::robot::base_jacobians::camera_to_base_jacobian;
+
+mod checks;
+pub use checks::{HealthChecks, HealthWarning, LocationStatus};
 
 #[cfg(test)]
 mod tests {

@@ -49,6 +49,12 @@ create_exception!(
     BaseposeError,
     "A configuration or robot description could not be used."
 );
+create_exception!(
+    basepose,
+    SuspectError,
+    BaseposeError,
+    "A located base failed a health check (raised by Locator(strict=True))."
+);
 
 /// Converts a core error into the matching Python exception.
 pub fn to_py(err: Error) -> PyErr {
@@ -91,5 +97,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("NotFoundError", py.get_type::<NotFoundError>())?;
     m.add("ConvergenceError", py.get_type::<ConvergenceError>())?;
     m.add("ConfigError", py.get_type::<ConfigError>())?;
+    m.add("SuspectError", py.get_type::<SuspectError>())?;
     Ok(())
 }

@@ -5,7 +5,9 @@
 
 use basepose_core::gray::{decode_image, GrayImage};
 use basepose_core::hexagon::{self, DetectOptions, Detection, Roi, Subpixel};
+use basepose_core::refine::EstimateOptions;
 use basepose_core::render::{self, Antialias, Polarity, RenderOptions};
+use basepose_core::target::{DetectContext, HexagonTarget, ObservationDetail, Target};
 use basepose_core::Intrinsics;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
@@ -211,14 +213,19 @@ fn report_dict<'py>(py: Python<'py>, d: &Detection) -> PyResult<Bound<'py, PyDic
 }
 
 /// Sub-pixel vertices (6, 2) of the hexagon in an (H, W) uint8 image, in cyclic order
-/// (counter-clockwise on screen, starting at the topmost corner). `polarity`: a `Polarity`
-/// or its name, "auto" (default), "bright" or "dark" target; `roi`: (x, y, width, height);
-/// `subpixel`: a `Subpixel` or its name, "edge-model"
-/// (default), "gradient-lines" or "none". With `return_report=True` returns
-/// (vertices, report dict). Raises NotFoundError when there is no hexagon or it is clipped
-/// by the image border.
+/// (counter-clockwise on screen, starting at the topmost corner). With `object_points`
+/// (the target's six vertices in {R}, cyclic order) and `sensor`, the vertices are matched
+/// to the model and returned in the order of `object_points`, by the match `Locator` uses
+/// (the cyclic labelling whose fitted camera reprojects best; `focal_mm` and `scale` hold
+/// known intrinsics during that fit), ready for `estimate_camera`. `polarity`: a
+/// `Polarity` or its name, "auto" (default), "bright" or "dark" target; `roi`: (x, y,
+/// width, height); `subpixel`: a `Subpixel` or its name, "edge-model" (default),
+/// "gradient-lines" or "none". With `return_report=True` returns (vertices, report dict).
+/// Raises NotFoundError when there is no hexagon or it is clipped by the image border.
 #[pyfunction]
-#[pyo3(signature = (image, *, polarity=None, roi=None, subpixel=None, return_report=false))]
+#[pyo3(signature = (image, *, polarity=None, roi=None, subpixel=None, return_report=false,
+                    object_points=None, sensor=None, focal_mm=None, scale=None))]
+#[allow(clippy::too_many_arguments)]
 fn detect_hexagon<'py>(
     py: Python<'py>,
     image: &Bound<'py, PyAny>,
@@ -226,11 +233,49 @@ fn detect_hexagon<'py>(
     roi: Option<(u32, u32, u32, u32)>,
     subpixel: Option<&Bound<'py, PyAny>>,
     return_report: bool,
+    object_points: Option<&Bound<'py, PyAny>>,
+    sensor: Option<&PySensor>,
+    focal_mm: Option<f64>,
+    scale: Option<f64>,
 ) -> PyResult<Py<PyAny>> {
     let img = image_arg(image, "image")?;
     let opts = detect_options(polarity, roi, subpixel)?;
-    let det = py.detach(|| hexagon::detect_hexagon(&img, &opts)).py_err()?;
-    let v = points2_to_array(py, &det.vertices);
+    let (det, vertices) = match (object_points, sensor) {
+        (None, None) => {
+            if focal_mm.is_some() || scale.is_some() {
+                return Err(invalid("focal_mm", "only used with object_points and sensor"));
+            }
+            let det = py.detach(|| hexagon::detect_hexagon(&img, &opts)).py_err()?;
+            let v = det.vertices.clone();
+            (det, v)
+        }
+        (Some(points), Some(sensor)) => {
+            let model = points3(points, "object_points")?;
+            if model.len() != 6 {
+                return Err(invalid(
+                    "object_points",
+                    format!("must be the hexagon's 6 vertices (6, 3), got {}", model.len()),
+                ));
+            }
+            let target = HexagonTarget::new(model).py_err()?.with_detect_options(opts);
+            let estimate = EstimateOptions {
+                focal_mm,
+                scale,
+                ..EstimateOptions::default()
+            };
+            let sensor = sensor.inner;
+            let observation = py
+                .detach(|| target.detect(&img, &DetectContext::new(&sensor, &estimate)))
+                .py_err()?;
+            match observation.detail {
+                ObservationDetail::Hexagon { detection, .. } => (detection, observation.pixels),
+                _ => return Err(invalid("object_points", "the hexagon target gave no hexagon detection")),
+            }
+        }
+        (Some(_), None) => return Err(invalid("sensor", "needed with object_points (the match fits a camera)")),
+        (None, Some(_)) => return Err(invalid("object_points", "needed with sensor (the model to match)")),
+    };
+    let v = points2_to_array(py, &vertices);
     if return_report {
         Ok((v, report_dict(py, &det)?).into_pyobject(py)?.into_any().unbind())
     } else {

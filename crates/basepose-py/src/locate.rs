@@ -16,19 +16,52 @@ use crate::errors::IntoPy;
 use crate::image::image_arg;
 
 /// The base locator of a config: `config` is a path to a TOML/JSON file or a dict of the
-/// same schema (docs/config.md: [camera], [target], [arm], [hand_eye], [base], [noise]).
-/// `.locate(image, joints)` detects the target, estimates the camera and returns the base
-/// pose (ref_from_base, metres) as a `Location`.
+/// same schema (docs/config.md: [camera], [target], [arm], [hand_eye], [base], [noise],
+/// [checks]). `.locate(image, joints)` detects the target, estimates the camera and returns
+/// the base pose (ref_from_base, metres) as a `Location`, with `status` "suspect" and its
+/// `warnings` when a health check fails; with `strict=True` a suspect pose raises
+/// `SuspectError` instead.
 #[pyclass(name = "Locator", module = "basepose", frozen)]
 #[derive(Debug)]
 pub struct PyLocator {
     inner: Locator,
+    strict: bool,
+    joints: Option<Vec<f64>>,
+}
+
+impl PyLocator {
+    /// The joints given, or the config's `arm.joints`.
+    fn joints(&self, joints: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<f64>> {
+        match joints {
+            Some(j) if !j.is_none() => vector(j, "joints", None),
+            _ => self
+                .joints
+                .clone()
+                .ok_or_else(|| crate::errors::invalid("joints", "not given and the config has no arm.joints")),
+        }
+    }
+
+    /// The Python result, or `SuspectError` for a suspect pose of a strict locator.
+    fn result(&self, l: Location) -> PyResult<PyLocation> {
+        if self.strict && !l.warnings.is_empty() {
+            let text: Vec<String> = l.warnings.iter().map(|w| w.to_string()).collect();
+            return Err(crate::errors::SuspectError::new_err(format!(
+                "suspect base pose: {}",
+                text.join("; ")
+            )));
+        }
+        Ok(PyLocation {
+            inner: l,
+            sensor: *self.inner.sensor(),
+        })
+    }
 }
 
 #[pymethods]
 impl PyLocator {
     #[new]
-    fn new(py: Python<'_>, config: &Bound<'_, PyAny>) -> PyResult<Self> {
+    #[pyo3(signature = (config, strict = false))]
+    fn new(py: Python<'_>, config: &Bound<'_, PyAny>, strict: bool) -> PyResult<Self> {
         let (cfg, source) = if let Ok(d) = config.cast::<PyDict>() {
             let json: String = py.import("json")?.call_method1("dumps", (d,))?.extract()?;
             (
@@ -43,6 +76,8 @@ impl PyLocator {
         };
         Ok(Self {
             inner: cfg.locator(&source).py_err()?,
+            strict,
+            joints: cfg.arm.as_ref().and_then(|a| a.joints.clone()),
         })
     }
 
@@ -52,33 +87,42 @@ impl PyLocator {
         self.inner.chain().dof()
     }
 
-    /// Locates the base from an (H, W) uint8 image and the joint values (dof,).
-    fn locate(&self, py: Python<'_>, image: &Bound<'_, PyAny>, joints: &Bound<'_, PyAny>) -> PyResult<PyLocation> {
-        let img = image_arg(image, "image")?;
-        let q = vector(joints, "joints", None)?;
-        let loc = &self.inner;
-        let l = py.detach(|| loc.locate(&img, &q)).py_err()?;
-        Ok(PyLocation {
-            inner: l,
-            sensor: *self.inner.sensor(),
-        })
+    /// True when a suspect pose raises `SuspectError`.
+    #[getter]
+    fn strict(&self) -> bool {
+        self.strict
     }
 
-    /// Locates the base from pixels (N, 2) already in the order of the target points.
+    /// Locates the base from an (H, W) uint8 image and the joint values (dof,); `joints`
+    /// defaults to the config's `arm.joints`.
+    #[pyo3(signature = (image, joints = None))]
+    fn locate(
+        &self,
+        py: Python<'_>,
+        image: &Bound<'_, PyAny>,
+        joints: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<PyLocation> {
+        let img = image_arg(image, "image")?;
+        let q = self.joints(joints)?;
+        let loc = &self.inner;
+        let l = py.detach(|| loc.locate(&img, &q)).py_err()?;
+        self.result(l)
+    }
+
+    /// Locates the base from pixels (N, 2) already in the order of the target points;
+    /// `joints` defaults to the config's `arm.joints`.
+    #[pyo3(signature = (pixels, joints = None))]
     fn locate_pixels(
         &self,
         py: Python<'_>,
         pixels: &Bound<'_, PyAny>,
-        joints: &Bound<'_, PyAny>,
+        joints: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<PyLocation> {
         let px = crate::convert::points2(pixels, "pixels")?;
-        let q = vector(joints, "joints", None)?;
+        let q = self.joints(joints)?;
         let loc = &self.inner;
         let l = py.detach(|| loc.locate_pixels(&px, &q)).py_err()?;
-        Ok(PyLocation {
-            inner: l,
-            sensor: *self.inner.sensor(),
-        })
+        self.result(l)
     }
 }
 
@@ -132,6 +176,23 @@ impl PyLocation {
     #[getter]
     fn correction(&self) -> Option<(f64, f64, f64)> {
         self.inner.correction
+    }
+    /// "ok", or "suspect" when a health check failed (see `warnings`).
+    #[getter]
+    fn status(&self) -> &'static str {
+        self.inner.status.name()
+    }
+    /// The failed health checks, one sentence each naming the figure and its limit (empty
+    /// when `status` is "ok").
+    #[getter]
+    fn warnings(&self) -> Vec<String> {
+        self.inner.warnings.iter().map(|w| w.to_string()).collect()
+    }
+    /// The keys of the failed checks ("residual", "residual_over_sigma", "offset", "tilt",
+    /// "position_std", "yaw_std", "unobservable"), in the order of `warnings`.
+    #[getter]
+    fn failed_checks(&self) -> Vec<&'static str> {
+        self.inner.warnings.iter().map(|w| w.check()).collect()
     }
     /// The out-of-plane health check: dict with dz (m), roll, pitch, tilt (rad).
     #[getter]

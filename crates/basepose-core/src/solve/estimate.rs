@@ -80,7 +80,9 @@ pub struct Observability {
     pub planar_condition: Option<f64>,
     /// True when f and S are poorly determined from this view (the figures above exceed
     /// [`LineOptions::focal_flag_per_px`](crate::solve::lines::LineOptions::focal_flag_per_px), or the planar system is near-singular): the
-    /// numbers are then not to be trusted without known intrinsics or more views.
+    /// numbers are then not to be trusted without known intrinsics or more views. Never
+    /// set by a refinement for f and S held fixed (known intrinsics): the figures above
+    /// still say what this view alone would give.
     pub poorly_determined: bool,
 }
 

@@ -119,11 +119,35 @@ pub struct SweepRow {
     /// Mean NEES of the refined estimate against its own covariance (expected: the number
     /// of estimated parameters); `None` when no trial had an invertible covariance.
     pub nees_mean: Option<f64>,
+    /// Median NEES of the refined estimate: a heavy tail (rare far-off trials at high
+    /// noise on near-critical views) drives the mean up but not the median.
+    pub nees_median: Option<f64>,
+    /// Fraction of the trials with a covariance whose NEES is within the χ² 95 % quantile
+    /// of the estimated parameter count (0.95 when the covariance is consistent).
+    pub nees_coverage_95: Option<f64>,
     /// RMS z-score per parameter (f, S, δθx, δθy, δθz, Tx, Ty, Tz); 0 for fixed ones.
     pub z_rms: [f64; 8],
     /// Trials whose refined cost exceeded 1.01 × the cost of LM from the truth (`None`
     /// unless `check_global`).
     pub missed_global: Option<usize>,
+}
+
+/// The 95 % quantiles of χ² with 1 … 8 degrees of freedom (the NEES of a consistent
+/// estimate with that many free parameters stays below it in 95 % of the trials).
+const CHI2_95: [f64; 8] = [3.841, 5.991, 7.815, 9.488, 11.070, 12.592, 14.067, 15.507];
+
+/// The median (mean of the middle two for an even count); `None` for no values.
+fn median(v: &mut [f64]) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    Some(if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    })
 }
 
 fn errors(scene: &Scene, est: &CameraEstimate) -> [f64; 4] {
@@ -200,6 +224,7 @@ pub fn sweep(scene: &Scene, sigmas: &[f64], options: &SweepOptions) -> Result<Ve
         let mut refd: [Vec<f64>; 4] = Default::default();
         let (mut lin_fail, mut ref_fail) = (0, 0);
         let (mut nees_sum, mut nees_n) = (0.0, 0usize);
+        let (mut nees_all, mut nees_in) = (Vec::with_capacity(options.trials), 0usize);
         let mut z2 = [0.0; 8];
         let mut missed = 0;
         for _ in 0..options.trials {
@@ -231,8 +256,13 @@ pub fn sweep(scene: &Scene, sigmas: &[f64], options: &SweepOptions) -> Result<Ve
                 let cm = DMatrix::from_fn(free.len(), free.len(), |i, j| c[(free[i], free[j])]);
                 let ev = DVector::from_iterator(free.len(), free.iter().map(|&k| e[k]));
                 if let Some(ch) = cm.cholesky() {
-                    nees_sum += ev.dot(&ch.solve(&ev));
+                    let nees = ev.dot(&ch.solve(&ev));
+                    nees_sum += nees;
                     nees_n += 1;
+                    nees_all.push(nees);
+                    if CHI2_95.get(free.len().wrapping_sub(1)).is_some_and(|&q| nees <= q) {
+                        nees_in += 1;
+                    }
                     for &k in &free {
                         z2[k] += e[k] * e[k] / c[(k, k)];
                     }
@@ -265,6 +295,8 @@ pub fn sweep(scene: &Scene, sigmas: &[f64], options: &SweepOptions) -> Result<Ve
             refined: stats(&mut refd, ref_fail),
             bound,
             nees_mean: (nees_n > 0).then(|| nees_sum / nees_n as f64),
+            nees_median: median(&mut nees_all),
+            nees_coverage_95: (nees_n > 0).then(|| nees_in as f64 / nees_n as f64),
             z_rms: z2.map(|v| if nees_n > 0 { (v / nees_n as f64).sqrt() } else { 0.0 }),
             missed_global: options.check_global.then_some(missed),
         });

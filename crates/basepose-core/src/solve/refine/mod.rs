@@ -408,12 +408,12 @@ fn finish(
         });
     }
     let covariance = full.map(|c| c.fixed_view::<8, 8>(0, 0).into_owned());
-    let obs = observability_from_normal(
-        &jtj.fixed_view::<8, 8>(0, 0).into_owned(),
-        &st.intr,
-        None,
-        options.line.focal_flag_per_px,
-    );
+    let flag = options.line.focal_flag_per_px;
+    let mut obs = observability_from_normal(&jtj.fixed_view::<8, 8>(0, 0).into_owned(), &st.intr, None, flag);
+    // A parameter held fixed is known, not determined from the view: only the estimated
+    // ones can make the view's intrinsics poorly determined.
+    obs.poorly_determined =
+        (estimated[0] && !(obs.focal_rel_std_per_px <= flag)) || (estimated[1] && !(obs.scale_std_per_px <= flag));
     Ok(CameraEstimate {
         intrinsics: st.intr,
         ref_from_camera: st.pose,
