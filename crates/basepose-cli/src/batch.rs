@@ -186,7 +186,8 @@ fn frame_json(f: &Frame, u: &crate::output::Lengths) -> serde_json::Value {
     match &f.result {
         Ok(l) => json!({
             "image": f.image,
-            "status": "ok",
+            "status": l.status.name(),
+            "warnings": l.warnings.iter().map(|w| w.to_string()).collect::<Vec<_>>(),
             "joints": f.joints,
             "units": u.name,
             "planar": [u.of(l.planar.0), u.of(l.planar.1), l.planar.2],
@@ -256,10 +257,15 @@ pub fn run(
     std::fs::write(out, csv(&results, &table.names, &u)).processing(format!("cannot write {}", out.display()))?;
     let ok = results.iter().filter(|f| f.result.is_ok()).count();
     let failed = results.len() - ok;
+    // Located but failing a health check: counted in `ok` (a pose was written) and apart.
+    let suspect = results
+        .iter()
+        .filter(|f| f.result.as_ref().is_ok_and(|l| !l.warnings.is_empty()))
+        .count();
     match format {
         Format::Json => println!(
             "{}",
-            json!({"csv": out.display().to_string(), "ok": ok, "failed": failed,
+            json!({"csv": out.display().to_string(), "ok": ok, "suspect": suspect, "failed": failed,
                    "frames": results.iter().map(|f| frame_json(f, &u)).collect::<Vec<_>>()})
         ),
         Format::Human => {
@@ -269,7 +275,7 @@ pub fn run(
                 }
             }
             println!(
-                "batch: {} frames, {ok} ok, {failed} failed; wrote {}",
+                "batch: {} frames, {ok} ok ({suspect} of them suspect), {failed} failed; wrote {}",
                 results.len(),
                 out.display()
             );

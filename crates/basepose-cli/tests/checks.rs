@@ -199,3 +199,39 @@ fn help_documents_the_exit_codes() {
     let out = basepose(&["locate", "--help"]);
     assert!(text(&out.stdout).contains("--allow-suspect"));
 }
+
+#[test]
+fn batch_writes_suspect_frames_with_their_reasons() {
+    let d = dir("batch");
+    let images = d.join("images");
+    std::fs::create_dir_all(&images).unwrap();
+    render(&root().join("examples/youbot_paper.toml"), &images.join("f1.png"));
+    let q = "1.9072086848903205,0.9930129324664889,-3.3183892711532783,0.11618513816548845,3.254840359012415";
+    let joints = d.join("joints.csv");
+    std::fs::write(&joints, format!("image,q1,q2,q3,q4,q5\nf1.png,{q}\n")).unwrap();
+    let mm = config(&d, "mm.toml", |s| s.replace("units = \"cm\"", "units = \"mm\""));
+    let csv = d.join("out").join("b.csv");
+    let out = basepose(&[
+        "batch",
+        "--config",
+        mm.to_str().unwrap(),
+        "--images",
+        images.to_str().unwrap(),
+        "--joints",
+        joints.to_str().unwrap(),
+        "-o",
+        csv.to_str().unwrap(),
+        "--format",
+        "json",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!((v["ok"].as_u64(), v["suspect"].as_u64()), (Some(1), Some(1)), "{v}");
+    assert_eq!(v["frames"][0]["status"], "suspect");
+    let rows = std::fs::read_to_string(&csv).unwrap();
+    let row = rows.lines().nth(1).unwrap();
+    assert!(
+        row.starts_with("f1.png,\"suspect: base height") || row.starts_with("f1.png,suspect: base height"),
+        "{row}"
+    );
+}

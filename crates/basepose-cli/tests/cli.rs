@@ -517,7 +517,7 @@ fn batch_locates_good_frames_and_reports_the_bad_one() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(err.lines().count(), 1, "{err}");
     assert!(err.contains("garbage.png"), "{err}");
-    assert!(String::from_utf8_lossy(&out.stdout).contains("3 frames, 2 ok, 1 failed"));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("3 frames, 2 ok (0 of them suspect), 1 failed"));
     let (h, rows) = read_csv(&csv);
     assert_eq!(rows.len(), 3);
     let status = h.iter().position(|c| c == "status").unwrap();

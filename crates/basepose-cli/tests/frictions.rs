@@ -112,8 +112,8 @@ fn locate_with_known_intrinsics_is_not_poorly_determined_and_shows_its_digits() 
     // σ = 0.01 px gives a std of some µm: never "± 0.00000".
     assert!(!s.contains("± 0.00000 ") && !s.contains("± 0.0000 "), "{s}");
     let x_line = s.lines().find(|l| l.starts_with("base x ")).expect("base x line");
-    let std: &str = x_line.split('±').nth(1).unwrap().split_whitespace().next().unwrap();
-    let digits = std.trim_start_matches(['0', '.']);
+    let sd: &str = x_line.split('±').nth(1).unwrap().split_whitespace().next().unwrap();
+    let digits = sd.trim_start_matches(['0', '.']);
     assert_eq!(digits.len(), 2, "two significant digits of the std: {x_line}");
     assert!(s.contains("focal length      17.5000 mm (fixed)"), "{s}");
 }

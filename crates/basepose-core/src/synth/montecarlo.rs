@@ -119,8 +119,8 @@ pub struct SweepRow {
     /// Mean NEES of the refined estimate against its own covariance (expected: the number
     /// of estimated parameters); `None` when no trial had an invertible covariance.
     pub nees_mean: Option<f64>,
-    /// Median NEES of the refined estimate: a heavy tail (rare far-off trials at high
-    /// noise on near-critical views) drives the mean up but not the median.
+    /// Median NEES of the refined estimate: unlike the mean, not moved by a few far-off
+    /// trials, so a large median means the covariance itself is too thin.
     pub nees_median: Option<f64>,
     /// Fraction of the trials with a covariance whose NEES is within the χ² 95 % quantile
     /// of the estimated parameter count (0.95 when the covariance is consistent).
