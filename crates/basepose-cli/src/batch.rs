@@ -151,7 +151,11 @@ correction_dx_{n},correction_dy_{n},correction_dyaw_rad,camera_rms_px"
             Ok(l) => {
                 let (x, y, yaw) = l.planar;
                 let (sx, sy, syaw) = l.planar_std;
-                cells.push("ok".into());
+                cells.push(if l.warnings.is_empty() {
+                    "ok".into()
+                } else {
+                    quote(&format!("suspect: {}", crate::output::warnings_text(&l.warnings)))
+                });
                 cells.extend([u.of(x), u.of(y), yaw, u.of(sx), u.of(sy), syaw].map(num));
                 match l.correction {
                     Some((dx, dy, dyaw)) => cells.extend([u.of(dx), u.of(dy), dyaw].map(num)),
@@ -182,7 +186,8 @@ fn frame_json(f: &Frame, u: &crate::output::Lengths) -> serde_json::Value {
     match &f.result {
         Ok(l) => json!({
             "image": f.image,
-            "status": "ok",
+            "status": l.status.name(),
+            "warnings": l.warnings.iter().map(|w| w.to_string()).collect::<Vec<_>>(),
             "joints": f.joints,
             "units": u.name,
             "planar": [u.of(l.planar.0), u.of(l.planar.1), l.planar.2],
@@ -214,6 +219,7 @@ pub fn run(
     if files.is_empty() && orphans.is_empty() {
         return Err(Fail::usage(format!("--images {}: no image files", images.display())));
     }
+    crate::output::ensure_parent(out, "-o")?;
     let bar = if std::io::stderr().is_terminal() {
         let b = ProgressBar::new(files.len() as u64);
         if let Ok(style) = ProgressStyle::with_template("{bar:40} {pos}/{len} frames, {elapsed} (eta {eta})") {
@@ -251,10 +257,15 @@ pub fn run(
     std::fs::write(out, csv(&results, &table.names, &u)).processing(format!("cannot write {}", out.display()))?;
     let ok = results.iter().filter(|f| f.result.is_ok()).count();
     let failed = results.len() - ok;
+    // Located but failing a health check: counted in `ok` (a pose was written) and apart.
+    let suspect = results
+        .iter()
+        .filter(|f| f.result.as_ref().is_ok_and(|l| !l.warnings.is_empty()))
+        .count();
     match format {
         Format::Json => println!(
             "{}",
-            json!({"csv": out.display().to_string(), "ok": ok, "failed": failed,
+            json!({"csv": out.display().to_string(), "ok": ok, "suspect": suspect, "failed": failed,
                    "frames": results.iter().map(|f| frame_json(f, &u)).collect::<Vec<_>>()})
         ),
         Format::Human => {
@@ -264,7 +275,7 @@ pub fn run(
                 }
             }
             println!(
-                "batch: {} frames, {ok} ok, {failed} failed; wrote {}",
+                "batch: {} frames, {ok} ok ({suspect} of them suspect), {failed} failed; wrote {}",
                 results.len(),
                 out.display()
             );

@@ -94,7 +94,7 @@ pub use calibrate::{calibrate_intrinsics, CalibrateOptions, CalibrationView, Int
 pub use camera::{Distortion, Intrinsics, Sensor};
 pub use crlb::{crlb, PrecisionSummary};
 pub use error::{Error, ErrorKind, Result};
-pub use locate::{Location, Locator};
+pub use locate::{HealthChecks, HealthWarning, Location, LocationStatus, Locator};
 pub use solve::estimate::{Misfit, Observability, MAX_POINTS, MIN_POINTS, MISFIT_RATIO};
 pub use target::{DetectContext, HexagonTarget, ObservationDetail, Target, TargetObservation};
 

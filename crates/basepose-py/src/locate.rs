@@ -17,15 +17,36 @@ use crate::kinematics::PySerialChain;
 
 /// The base locator of a config: `config` is a path (str or os.PathLike) to a TOML/JSON
 /// file or a dict of the same schema (docs/config.md: [camera], [target], [arm],
-/// [hand_eye], [base], [noise]). `.locate(image, joints)` detects the target, estimates
-/// the camera and returns the base pose (ref_from_base, metres) as a `Location`; the
-/// joints default to the config's `arm.joints`.
+/// [hand_eye], [base], [noise], [checks]). `.locate(image, joints)` detects the target,
+/// estimates the camera and returns the base pose (ref_from_base, metres) as a `Location`,
+/// with `status` "suspect" and its `warnings` when a health check fails (with
+/// `strict=True` a suspect pose raises `SuspectError` instead); the joints default to the
+/// config's `arm.joints`.
 #[pyclass(name = "Locator", module = "basepose", frozen)]
 #[derive(Debug)]
 pub struct PyLocator {
     inner: Locator,
     /// The config's `arm.joints`, used when a call gives none.
     default_joints: Option<Vec<f64>>,
+    /// A suspect pose raises `SuspectError` instead of being returned.
+    strict: bool,
+}
+
+impl PyLocator {
+    /// The Python result, or `SuspectError` for a suspect pose of a strict locator.
+    fn result(&self, l: Location) -> PyResult<PyLocation> {
+        if self.strict && !l.warnings.is_empty() {
+            let text: Vec<String> = l.warnings.iter().map(|w| w.to_string()).collect();
+            return Err(crate::errors::SuspectError::new_err(format!(
+                "suspect base pose: {}",
+                text.join("; ")
+            )));
+        }
+        Ok(PyLocation {
+            inner: l,
+            sensor: *self.inner.sensor(),
+        })
+    }
 }
 
 /// What a pickled `Locator` holds: the parts it was built from, so that unpickling reads
@@ -43,16 +64,22 @@ struct LocatorParts {
     sigma_px: Option<f64>,
     floor_height: f64,
     default_joints: Option<Vec<f64>>,
+    #[serde(default)]
+    strict: bool,
+    #[serde(default)]
+    checks: Option<basepose_core::HealthChecks>,
 }
 
 #[pymethods]
 impl PyLocator {
     #[new]
-    fn new(py: Python<'_>, config: &Bound<'_, PyAny>) -> PyResult<Self> {
+    #[pyo3(signature = (config, strict = false))]
+    fn new(py: Python<'_>, config: &Bound<'_, PyAny>, strict: bool) -> PyResult<Self> {
         let (cfg, source) = crate::config::load(py, config)?;
         Ok(Self {
             inner: cfg.locator(&source).py_err()?,
             default_joints: cfg.arm.as_ref().and_then(|a| a.joints.clone()),
+            strict,
         })
     }
 
@@ -103,6 +130,12 @@ impl PyLocator {
         self.default_joints.as_ref().map(|q| crate::convert::to_array1(py, q))
     }
 
+    /// True when a suspect pose raises `SuspectError`.
+    #[getter]
+    fn strict(&self) -> bool {
+        self.strict
+    }
+
     /// Locates the base from an image (an (H, W) uint8 array, or the path of an image
     /// file, str or os.PathLike) and the joint values (dof,), by default the config's
     /// `arm.joints`.
@@ -117,10 +150,7 @@ impl PyLocator {
         let q = self.joints_arg(joints)?;
         let loc = &self.inner;
         let l = py.detach(|| loc.locate(&img, &q)).py_err()?;
-        Ok(PyLocation {
-            inner: l,
-            sensor: *self.inner.sensor(),
-        })
+        self.result(l)
     }
 
     /// Locates the base from pixels (N, 2) already in the order of the target points;
@@ -136,10 +166,7 @@ impl PyLocator {
         let q = self.joints_arg(joints)?;
         let loc = &self.inner;
         let l = py.detach(|| loc.locate_pixels(&px, &q)).py_err()?;
-        Ok(PyLocation {
-            inner: l,
-            sensor: *self.inner.sensor(),
-        })
+        self.result(l)
     }
 
     fn __repr__(&self) -> String {
@@ -179,6 +206,8 @@ impl PyLocator {
             sigma_px: l.sigma_px(),
             floor_height: l.floor_height(),
             default_joints: self.default_joints.clone(),
+            strict: self.strict,
+            checks: Some(*l.checks()),
         };
         crate::state::reduce(py, "Locator", &parts)
     }
@@ -200,10 +229,12 @@ impl PyLocator {
             .with_intrinsics_opt(p.intrinsics)
             .with_commanded(p.commanded_ref_from_base)
             .with_sigma_px(p.sigma_px)
-            .with_floor_height(p.floor_height);
+            .with_floor_height(p.floor_height)
+            .with_checks(p.checks.unwrap_or_default());
         Ok(Self {
             inner,
             default_joints: p.default_joints,
+            strict: p.strict,
         })
     }
 
@@ -276,6 +307,23 @@ impl PyLocation {
     #[getter]
     fn correction(&self) -> Option<(f64, f64, f64)> {
         self.inner.correction
+    }
+    /// "ok", or "suspect" when a health check failed (see `warnings`).
+    #[getter]
+    fn status(&self) -> &'static str {
+        self.inner.status.name()
+    }
+    /// The failed health checks, one sentence each naming the figure and its limit (empty
+    /// when `status` is "ok").
+    #[getter]
+    fn warnings(&self) -> Vec<String> {
+        self.inner.warnings.iter().map(|w| w.to_string()).collect()
+    }
+    /// The keys of the failed checks ("residual", "residual_over_sigma", "offset", "tilt",
+    /// "position_std", "yaw_std", "unobservable"), in the order of `warnings`.
+    #[getter]
+    fn failed_checks(&self) -> Vec<&'static str> {
+        self.inner.warnings.iter().map(|w| w.check()).collect()
     }
     /// The out-of-plane health check: dict with dz (m), roll, pitch, tilt (rad).
     #[getter]

@@ -43,6 +43,9 @@ class ConvergenceError(BaseposeError):
 class ConfigError(BaseposeError):
     """A configuration or robot description could not be used."""
 
+class SuspectError(BaseposeError):
+    """A strict Locator's pose failed a health check (the message lists the warnings)."""
+
 class _RefineReport(TypedDict):
     iterations: int
     initial_cost: float
@@ -650,12 +653,19 @@ def detect_hexagon(
     roi: Optional[Tuple[int, int, int, int]] = None,
     subpixel: Optional[_SubpixelArg] = ...,
     return_report: Literal[False] = False,
+    object_points: Optional[_ArrayLike] = None,
+    sensor: Optional[Sensor] = None,
+    focal_mm: Optional[float] = None,
+    scale: Optional[float] = None,
 ) -> _FloatArray:
     """Sub-pixel vertices (6, 2) of the hexagon in an image ((H, W) uint8 array or an image
     file path), in cyclic order (counter-clockwise on screen, from the topmost corner).
     ``polarity`` "auto" (default), "bright" or "dark"; ``roi`` (x, y, width, height);
     ``subpixel`` "edge-model" (default), "gradient-lines" or "none". Raises NotFoundError
-    when there is no hexagon or it is clipped by the border."""
+    when there is no hexagon or it is clipped by the border. With ``object_points`` (6, 3)
+    and ``sensor`` (and optionally a known ``focal_mm``, ``scale``) the vertices are
+    returned matched to the model, in the order of ``object_points`` (the match the
+    Locator uses)."""
 @overload
 def detect_hexagon(
     image: _ImageArg,
@@ -664,6 +674,10 @@ def detect_hexagon(
     roi: Optional[Tuple[int, int, int, int]] = None,
     subpixel: Optional[_SubpixelArg] = ...,
     return_report: Literal[True],
+    object_points: Optional[_ArrayLike] = None,
+    sensor: Optional[Sensor] = None,
+    focal_mm: Optional[float] = None,
+    scale: Optional[float] = None,
 ) -> Tuple[_FloatArray, _DetectionReport]:
     """With ``return_report=True``: (vertices, report dict)."""
 def detect_hexagon_batch(
@@ -715,6 +729,15 @@ class Location:
     @property
     def out_of_plane(self) -> _OutOfPlane:
         """The out-of-plane health check: dz (m), roll, pitch, tilt (rad)."""
+    @property
+    def status(self) -> str:
+        """"ok", or "suspect" when a health check failed (see ``warnings``)."""
+    @property
+    def warnings(self) -> List[str]:
+        """One sentence per failed health check, naming the figure and its limit."""
+    @property
+    def failed_checks(self) -> List[str]:
+        """The names of the failed checks (as in the config's [checks])."""
     def to_dict(self) -> Dict[str, Any]:
         """The location as a JSON-ready dict: ref_from_base, base_covariance, planar,
         planar_std, correction, out_of_plane, vertices and camera (as
@@ -729,12 +752,16 @@ class Locator:
     dict error names the field
     (``camera.width: invalid type ...``). Pickles its parts (no file is read on unpickling)."""
 
-    def __new__(cls, config: Union[_Path, Dict[str, Any]]) -> "Locator":
+    def __new__(cls, config: Union[_Path, Dict[str, Any]], strict: bool = False) -> "Locator":
         """The locator of ``config``: a TOML/JSON file path (str or os.PathLike) or a dict.
-        Raises ConfigError naming the file (or the dict's field) and the problem."""
+        Raises ConfigError naming the file (or the dict's field) and the problem. With
+        ``strict=True`` a pose that fails a health check raises SuspectError."""
     @property
     def dof(self) -> int:
         """The arm's degrees of freedom."""
+    @property
+    def strict(self) -> bool:
+        """True when a suspect pose raises SuspectError instead of being returned."""
     @property
     def sensor(self) -> Sensor:
         """The camera's pixel grid."""
