@@ -3,6 +3,8 @@
 //! `[camera] file` in the config.
 // Test code: a failure is a panic.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+// The numbers are spelt as OpenCV wrote them in the file (17 digits), on purpose.
+#![allow(clippy::excessive_precision)]
 
 use std::path::{Path, PathBuf};
 

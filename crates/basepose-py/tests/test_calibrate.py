@@ -47,11 +47,15 @@ def test_exact_views_recover_f_s_and_poses():
 def test_noisy_views_covariance_and_sigma():
     rng = np.random.default_rng(3)
     views = [(p, px + rng.normal(0, 0.25, px.shape)) for p, px, _ in views_numpy(6)]
-    cal = bp.calibrate_intrinsics(views, bp.Sensor.paper(), sigma_px=0.25)
+    cal = bp.calibrate_intrinsics(views, bp.Sensor.paper(), sigma_px=0.25, fix_principal_point=True)
     assert cal.sigma_px == 0.25
-    assert cal.covariance.shape == (7, 7)
+    assert cal.covariance.shape == (9, 9)
     std = cal.std
     assert std[0] > 0 and std[1] > 0 and np.all(std[2:] == 0)
+    np.testing.assert_array_equal(cal.principal_point, [384.0, 247.0])
+    # Free (the default), the principal point gets a std of its own.
+    free = bp.calibrate_intrinsics(views, bp.Sensor.paper(), sigma_px=0.25)
+    assert np.all(free.std[7:] > 0) and np.all(free.K_std > 0)
     # The estimate sits within 4 sigma of the truth.
     assert abs(cal.focal_mm - 17.5) < 4 * std[0]
     assert abs(cal.scale - 1.0) < 4 * std[1]

@@ -13,8 +13,11 @@ hypothesis with a bounded number of examples keeps the run to a few tens of seco
 older, complementary file.
 """
 
+import atexit
 import math
 import pathlib
+import shutil
+import tempfile
 
 import numpy as np
 import pytest
@@ -52,6 +55,16 @@ except ModuleNotFoundError:  # Python < 3.11: the Locator rows are skipped
     CONFIG = LOCATOR = LOC_Q = None
 
 ESTIMATE = bp.estimate_camera(BOLT_CM, PX150, SENSOR, sigma_px=0.25)
+LEFT_YML = str(ROOT / "tests" / "data" / "real" / "opencv" / "left_intrinsics.yml")
+CAMERA = bp.load_camera(LEFT_YML, pixel_pitch_mm=0.006)
+# Camera.save writes only below a scratch folder, whatever name the fuzzer makes up.
+SAVE_DIR = pathlib.Path(tempfile.mkdtemp(prefix="basepose-fuzz-save-"))
+atexit.register(shutil.rmtree, SAVE_DIR, ignore_errors=True)
+
+
+def save_in_scratch(name, format="ros"):
+    return CAMERA.save(SAVE_DIR / str(name).lstrip("/").replace("..", "_"), format=format)
+
 DH_ROWS = [
     {"a": 0.1, "alpha": 0.5, "d": 0.2, "theta": 0.0},
     {"a": 0.3, "alpha": 0.0, "d": 0.0, "theta": 0.1, "kind": "prismatic"},
@@ -149,7 +162,13 @@ CALLS = {
         (POINTS_M, SENSOR, CHAIN, HAND, BASE, Q_PAPER),
         {"focal_mm": 17.5, "scale": 1.0, "sigma_px": 0.25, "k": 1, "samples": 300},
     ),
-    "calibrate_intrinsics": (bp.calibrate_intrinsics, (CAL_VIEWS, SENSOR), {"sigma_px": 0.25}),
+    "calibrate_intrinsics": (
+        bp.calibrate_intrinsics,
+        (CAL_VIEWS, SENSOR),
+        {"sigma_px": 0.25, "fix_principal_point": True},
+    ),
+    "load_camera": (bp.load_camera, (LEFT_YML,), {"pixel_pitch_mm": 0.006}),
+    "Camera.save": (save_in_scratch, ("camera.yml",), {"format": "opencv"}),
     "calibrate_hand_eye": (
         bp.calibrate_hand_eye,
         ([CHAIN.fk(q) for q in Q_VIEWS], CAMERAS),
@@ -182,6 +201,7 @@ NOT_CALLED = {
     "BaseEstimate",
     "ViewPlan",
     "IntrinsicsCalibration",
+    "Camera",
 } | set(ENUM_NAMES)
 
 

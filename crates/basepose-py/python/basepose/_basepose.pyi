@@ -520,6 +520,7 @@ def load_camera(
     image_size: Optional[Tuple[int, int]] = None,
 ) -> Camera: ...
 
+@final
 class IntrinsicsCalibration:
     """Shared intrinsics of several views, with a pose per view."""
 
