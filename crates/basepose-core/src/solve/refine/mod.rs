@@ -445,9 +445,16 @@ fn finish(
 /// The planar flip of the best is refined in both modes. Given f or S replace the linear
 /// values and are held fixed.
 ///
+/// The principal point is the sensor's centre (`sensor.cx`, `sensor.cy`), held fixed: one
+/// view rarely determines it (for a planar target it trades off against the pose), so it
+/// comes from a calibration ([`calibrate_intrinsics`](crate::multiview::calibrate::calibrate_intrinsics)
+/// estimates it from several views) or a camera file.
+///
 /// Covariance: `sigma_px` given, or estimated from the residual with 2N − p degrees of
 /// freedom; when 2N = p and no `sigma_px` is given, `covariance` is `None` and
-/// `sigma_px_used` is `None` (the estimate itself is still returned).
+/// `sigma_px_used` is `None` (the estimate itself is still returned). A residual σ above
+/// [`MISFIT_RATIO`] times a given `sigma_px` replaces it and sets `misfit` (see
+/// [`Misfit`]).
 ///
 /// # Errors
 /// Every error of [`solve_lines`](crate::solve::lines::solve_lines) when all linear starts fail (the input checks always
