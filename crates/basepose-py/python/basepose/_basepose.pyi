@@ -961,6 +961,7 @@ def load_camera(
     image_size: Optional[Tuple[int, int]] = None,
 ) -> Camera: ...
 
+@final
 class IntrinsicsCalibration:
     """The shared intrinsics of several views of known targets, with a pose per view.
     Compares equal; pickles."""
