@@ -4,6 +4,9 @@
 //! `[arm] urdf` file is the only I/O here.
 
 pub mod camera_file;
+pub mod target;
+
+pub use target::{BuiltTarget, TagConfig, TargetConfig, TargetKind};
 
 use std::path::{Path, PathBuf};
 
@@ -192,16 +195,6 @@ impl Units {
     }
 }
 
-/// `[target]`: the feature points in the reference frame and their unit.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TargetConfig {
-    /// Length unit of `points` (and of every translation printed): "m", "cm" or "mm".
-    pub units: Units,
-    /// Feature points (N × 3) in {R}, in cyclic order around the outline for polygons.
-    pub points: Vec<[f64; 3]>,
-}
-
 /// `[solver]`: choices of the estimation.
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -255,6 +248,10 @@ impl Config {
                     path.display()
                 )));
             }
+        }
+        self.target.check_kind(&path.display().to_string())?;
+        if self.target.kind != TargetKind::Hexagon {
+            self.target.build(1.0, &path.display().to_string())?;
         }
         if let Some(m) = &self.solver.method {
             m.parse::<basepose_core::LineMethod>()
@@ -316,19 +313,37 @@ impl Config {
         Sensor::new(c.width, c.height, c.dx, c.dy)
     }
 
-    /// The target points as vectors (in the target's unit).
+    /// The target's model points (in the target's unit): `points` for the hexagon kind
+    /// (any number, for the solvers on pixel files), the tag corners (four per tag, tag
+    /// after tag) or the board's inner corners.
     pub fn points(&self) -> Vec<Vector3<f64>> {
-        self.target
-            .points
-            .iter()
-            .map(|p| Vector3::new(p[0], p[1], p[2]))
-            .collect()
+        let raw = || {
+            self.target
+                .points
+                .iter()
+                .map(|p| Vector3::new(p[0], p[1], p[2]))
+                .collect()
+        };
+        if self.target.kind == TargetKind::Hexagon {
+            return raw();
+        }
+        match self.target.build(1.0, "") {
+            Ok(t) => t.as_target().object_points().to_vec(),
+            // A validated config always builds.
+            Err(_) => raw(),
+        }
     }
 
     /// The target points in metres (for everything that meets the arm).
     pub fn points_m(&self) -> Vec<Vector3<f64>> {
         let k = self.target.units.metres();
         self.points().iter().map(|p| p * k).collect()
+    }
+
+    /// The target in metres; `file` names the config in errors.
+    pub fn target_m(&self, file: &Path) -> Result<BuiltTarget> {
+        self.target
+            .build(self.target.units.metres(), &file.display().to_string())
     }
 
     /// The arm chain (base to hand) and the hand-eye transform; a usage error naming the
@@ -417,8 +432,16 @@ impl Config {
             let p = basepose_core::robot::base::pose_from_planar(x, y, yaw);
             Pose::new(p.rotation, p.translation + Vector3::new(0.0, 0.0, floor))
         });
-        let locator = basepose_core::locate::Locator::new(sensor, self.points_m(), chain, hand_from_camera)
-            .usage(format!("config {}: [target] / [hand_eye]", file.display()))?;
+        let locator = match self.target_m(file)? {
+            BuiltTarget::Hexagon(t) => basepose_core::locate::Locator::with_target(sensor, t, chain, hand_from_camera),
+            BuiltTarget::AprilTags(t) => {
+                basepose_core::locate::Locator::with_target(sensor, t, chain, hand_from_camera)
+            }
+            BuiltTarget::Chessboard(t) => {
+                basepose_core::locate::Locator::with_target(sensor, t, chain, hand_from_camera)
+            }
+        }
+        .usage(format!("config {}: [target] / [hand_eye]", file.display()))?;
         Ok(locator
             .with_intrinsics_opt(intrinsics)
             .with_commanded(commanded)

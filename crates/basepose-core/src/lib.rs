@@ -93,8 +93,16 @@ pub use calibrate::{calibrate_intrinsics, CalibrateOptions, CalibrationView, Int
 pub use camera::{Distortion, Intrinsics, Sensor};
 pub use crlb::{crlb, PrecisionSummary};
 pub use error::{Error, ErrorKind, Result};
+#[cfg(feature = "apriltag")]
+pub use image::apriltag::{detect_apriltags, AprilTagOptions, TagDetection, TagFamily};
+#[cfg(feature = "chessboard")]
+pub use image::chessboard::{detect_chessboard, ChessboardOptions};
 pub use locate::{Location, Locator};
 pub use solve::estimate::{Observability, MAX_POINTS, MIN_POINTS};
+#[cfg(feature = "chessboard")]
+pub use target::ChessboardTarget;
+#[cfg(feature = "apriltag")]
+pub use target::{AprilTagTarget, TagSpec};
 pub use target::{DetectContext, HexagonTarget, ObservationDetail, Target, TargetObservation};
 
 /// The linear algebra crate of every signature, re-exported so that users need not match its
@@ -149,6 +157,7 @@ pub use refine::{
 };
 #[cfg(feature = "render")]
 pub use render::{render_polygons, render_target, Antialias, RenderOptions};
+pub use solve::estimate::RivalMinimum;
 
 /// The README's Rust program, compiled and run as a doctest.
 #[cfg(doctest)]

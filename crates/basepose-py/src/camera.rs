@@ -193,6 +193,26 @@ impl PyCameraEstimate {
     fn rms_px(&self) -> f64 {
         self.inner.rms_px
     }
+    /// The pose (4x4 ref_from_camera) of the best other minimum the refinement reached
+    /// (for a planar target usually its planar flip), or None when all starts agreed.
+    #[getter]
+    fn rival_pose<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
+        self.inner
+            .rival
+            .as_ref()
+            .map(|r| to_array(py, &r.ref_from_camera.to_matrix()))
+    }
+    /// The rival minimum's cost over the estimate's (>= 1; near 1: ambiguous; infinite
+    /// when the estimate fits exactly), or None without a rival.
+    #[getter]
+    fn rival_cost_ratio(&self) -> Option<f64> {
+        self.inner.rival.as_ref().map(|r| r.cost_ratio)
+    }
+    /// The rival minimum's RMS reprojection distance in pixels, or None without a rival.
+    #[getter]
+    fn rival_rms_px(&self) -> Option<f64> {
+        self.inner.rival.as_ref().map(|r| r.rms_px)
+    }
     /// Covariance (8x8) of (f, S, dtheta_x, dtheta_y, dtheta_z, Tx, Ty, Tz) with
     /// R = exp([dtheta]x) R_hat; parameters held fixed have zero rows; None for the linear
     /// solver.

@@ -55,7 +55,7 @@ fn type_name(obj: &Bound<'_, PyAny>) -> String {
         .unwrap_or_else(|_| "?".into())
 }
 
-fn image_to_array<'py>(py: Python<'py>, img: &GrayImage) -> PyResult<Bound<'py, PyArray2<u8>>> {
+pub fn image_to_array<'py>(py: Python<'py>, img: &GrayImage) -> PyResult<Bound<'py, PyArray2<u8>>> {
     let a = Array2::from_shape_vec((img.height as usize, img.width as usize), img.data.clone())
         .map_err(|e| invalid("image", e.to_string()))?;
     Ok(a.into_pyarray(py))

@@ -30,6 +30,7 @@ mod parallel;
 mod plan;
 mod refine;
 mod rotation;
+mod target;
 
 use pyo3::prelude::*;
 
@@ -49,5 +50,6 @@ fn _basepose(m: &Bound<'_, PyModule>) -> PyResult<()> {
     interop::register(m)?;
     kinematics::register(m)?;
     rotation::register(m)?;
+    target::register(m)?;
     Ok(())
 }

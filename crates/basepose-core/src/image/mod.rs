@@ -1,11 +1,21 @@
 //! Images: the 8-bit gray image type and decoding ([`gray`]), synthetic renders of
-//! targets ([`render`]) and sub-pixel hexagon detection with vertex matching ([`hexagon`]).
+//! targets ([`render`]), sub-pixel hexagon detection with vertex matching ([`hexagon`]),
+//! chessboard inner corners ([`chessboard`], feature `chessboard`) and AprilTags
+//! ([`apriltag`], feature `apriltag`).
 //!
 //! Uses [`crate::geometry`], [`crate::camera`] and [`crate::solve`] (the vertex labelling
 //! scores candidate labellings by a linear camera solve).
 
+#[cfg(feature = "apriltag")]
+pub mod apriltag;
+#[cfg(feature = "chessboard")]
+pub mod chessboard;
 pub mod gray;
 pub mod hexagon;
 pub mod polarity;
 #[cfg(feature = "render")]
 pub mod render;
+#[cfg(feature = "render")]
+pub mod render_patterns;
+#[cfg(feature = "chessboard")]
+pub(crate) mod subpix;

@@ -124,6 +124,27 @@ pub struct CameraEstimate {
     pub unobservable: bool,
     /// The Levenberg-Marquardt report of the winning start; `None` for the linear solver.
     pub report: Option<crate::solve::refine::LmReport>,
+    /// The best other minimum the refinement converged to (for a planar target, usually
+    /// its planar flip: the pose that mirrors the target's tilt about the line of sight),
+    /// `None` when every start reached the same minimum, and for the linear solver. A cost
+    /// ratio near 1 means the image cannot tell the two poses apart; the covariance then
+    /// includes their difference.
+    pub rival: Option<RivalMinimum>,
+}
+
+/// A second minimum of the reprojection cost ([`CameraEstimate::rival`]).
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct RivalMinimum {
+    /// Its intrinsics (the estimate's when they were known).
+    pub intrinsics: Intrinsics,
+    /// Its camera pose `ref_from_camera`.
+    pub ref_from_camera: Pose,
+    /// Its RMS reprojection distance in pixels.
+    pub rms_px: f64,
+    /// Its cost over the estimate's (Σ‖r‖² ratio, ≥ 1); infinite when the estimate fits
+    /// exactly.
+    pub cost_ratio: f64,
 }
 
 impl CameraEstimate {

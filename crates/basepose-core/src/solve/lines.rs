@@ -422,6 +422,7 @@ pub fn solve_lines(
         sigma_px_used: None,
         unobservable: false,
         report: None,
+        rival: None,
     })
 }
 

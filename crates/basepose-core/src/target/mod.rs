@@ -1,7 +1,9 @@
 //! Known objects ([`Target`]): model points in the target's own frame {R}, a detector that
 //! turns an image into pixels matched to those points, and what the solvers need to know
-//! about them. The hexagon head of the paper is [`HexagonTarget`]; a new kind of target is
-//! one new file here implementing [`Target`].
+//! about them. The hexagon head of the paper is [`HexagonTarget`]; chessboards
+//! (`ChessboardTarget`, feature `chessboard`) and AprilTags or tag bundles
+//! (`AprilTagTarget`, feature `apriltag`) are the targets other tools use. A new kind of
+//! target is one new file here implementing [`Target`].
 //!
 //! Uses [`crate::image`] (detectors), [`crate::solve`] (labelling by a camera fit) and
 //! everything below them.
@@ -18,8 +20,16 @@ use crate::image::hexagon::{Detection, VertexMatch};
 use crate::solve::estimate::{principal_axes, MIN_POINTS};
 use crate::solve::refine::EstimateOptions;
 
+#[cfg(feature = "apriltag")]
+mod apriltag;
+#[cfg(feature = "chessboard")]
+mod chessboard;
 mod hexagon;
 
+#[cfg(feature = "apriltag")]
+pub use apriltag::{AprilTagTarget, TagSpec, MAX_BUNDLE_TAGS};
+#[cfg(feature = "chessboard")]
+pub use chessboard::ChessboardTarget;
 pub use hexagon::HexagonTarget;
 
 /// What a detector may use besides the image: the camera (to fit candidate labellings),
@@ -78,6 +88,19 @@ pub enum ObservationDetail {
         detection: Detection,
         /// Which corner is which model vertex.
         labelling: VertexMatch,
+    },
+    /// A complete chessboard (every inner corner, OpenCV's order).
+    Chessboard {
+        /// Inner corners per row.
+        cols: usize,
+        /// Rows of inner corners.
+        rows: usize,
+    },
+    /// The tags of the target that were found, in model order.
+    #[cfg(feature = "apriltag")]
+    AprilTags {
+        /// The detections used (one per tag found).
+        detections: Vec<crate::image::apriltag::TagDetection>,
     },
 }
 

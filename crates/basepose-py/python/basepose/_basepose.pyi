@@ -220,6 +220,12 @@ class CameraEstimate:
     @property
     def rms_px(self) -> float: ...
     @property
+    def rival_pose(self) -> Optional[_FloatArray]: ...
+    @property
+    def rival_cost_ratio(self) -> Optional[float]: ...
+    @property
+    def rival_rms_px(self) -> Optional[float]: ...
+    @property
     def covariance(self) -> Optional[_FloatArray]: ...
     @property
     def std(self) -> Optional[_FloatArray]: ...
@@ -539,3 +545,71 @@ def calibrate_hand_eye(
     *,
     full_output: bool = False,
 ) -> Any: ...
+
+@final
+class Target:
+    @staticmethod
+    def hexagon(points: _ArrayLike) -> "Target": ...
+    @staticmethod
+    def apriltags(tags: Dict[int, Tuple[float, _ArrayLike]], family: str = "tag36h11") -> "Target": ...
+    @staticmethod
+    def chessboard(cols: int, rows: int, square: float) -> "Target": ...
+    @property
+    def kind(self) -> str: ...
+    @property
+    def object_points(self) -> _FloatArray: ...
+    @property
+    def is_planar(self) -> bool: ...
+    def detect(
+        self, image: npt.NDArray[np.uint8], sensor: Optional[Sensor] = None
+    ) -> Tuple[_FloatArray, _FloatArray]: ...
+
+@final
+class TagDetection:
+    @property
+    def id(self) -> int: ...
+    @property
+    def family(self) -> str: ...
+    @property
+    def corners(self) -> _FloatArray: ...
+    @property
+    def center(self) -> Tuple[float, float]: ...
+    @property
+    def hamming(self) -> int: ...
+    @property
+    def decision_margin(self) -> float: ...
+
+def detect_apriltags(
+    image: npt.NDArray[np.uint8],
+    family: str = "tag36h11",
+    *,
+    decimation: float = 1.0,
+    blur_sigma: float = 0.0,
+    refine_edges: bool = True,
+    sharpening: float = 0.25,
+    max_hamming: int = 2,
+    threads: int = 1,
+) -> List[TagDetection]: ...
+def detect_chessboard(
+    image: npt.NDArray[np.uint8], pattern: Tuple[int, int], *, half_window: Optional[int] = None
+) -> _FloatArray: ...
+def render_apriltag(
+    width: int,
+    height: int,
+    id: int,
+    corners: _ArrayLike,
+    *,
+    blur_sigma: float = 0.0,
+    noise_sigma: float = 0.0,
+    seed: int = 0,
+) -> npt.NDArray[np.uint8]: ...
+def render_chessboard(
+    width: int,
+    height: int,
+    pattern: Tuple[int, int],
+    outline: _ArrayLike,
+    *,
+    blur_sigma: float = 0.0,
+    noise_sigma: float = 0.0,
+    seed: int = 0,
+) -> Tuple[npt.NDArray[np.uint8], _FloatArray]: ...

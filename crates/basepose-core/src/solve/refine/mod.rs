@@ -78,7 +78,7 @@ pub(crate) use crate::optim::covariance::{estimated_indices, unit_covariance};
 pub(crate) use crate::optim::lm::{lm_minimise, Damping, LeastSquares, LmCore};
 pub use crate::optim::lm::{LmOptions, StopReason};
 pub use crate::optim::loss::RobustLoss;
-pub use crate::solve::estimate::{LmReport, StartKind};
+pub use crate::solve::estimate::{LmReport, RivalMinimum, StartKind};
 use crate::solve::lines::{
     linear_solution, observability_from_normal, validate_correspondences_min, validate_for_lines, Axes, CameraEstimate,
     LineMethod, LineOptions,
@@ -408,6 +408,7 @@ fn finish(
         });
     }
     let covariance = full.map(|c| c.fixed_view::<8, 8>(0, 0).into_owned());
+    let rival = best_rival(prob, &st, ss, rivals);
     let obs = observability_from_normal(
         &jtj.fixed_view::<8, 8>(0, 0).into_owned(),
         &st.intr,
@@ -434,7 +435,35 @@ fn finish(
             start: won.start,
             starts_refined: refined,
         }),
+        rival,
     })
+}
+
+/// The lowest-cost minimum among `rivals` that is not the winner `best` (whose
+/// Σ‖r‖² is `ss`).
+fn best_rival(prob: &Problem, best: &State, ss: f64, rivals: &[State]) -> Option<RivalMinimum> {
+    let scale = best.pose.translation.norm().max(1.0);
+    rivals
+        .iter()
+        .filter(|r| {
+            let angle = crate::geometry::rotation::rotation_angle(&(r.pose.rotation * best.pose.rotation.transpose()));
+            angle > 1e-6 || (r.pose.translation - best.pose.translation).norm() > 1e-9 * scale
+        })
+        .filter_map(|r| {
+            let cost = reprojection_cost(&prob.sensor, &r.intr, &r.pose, prob.points, prob.pixels)?;
+            (cost.is_finite()).then_some((r, 2.0 * cost))
+        })
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(r, rival_ss)| RivalMinimum {
+            intrinsics: r.intr,
+            ref_from_camera: r.pose,
+            rms_px: (rival_ss / prob.points.len() as f64).sqrt(),
+            cost_ratio: if ss > 0.0 {
+                (rival_ss / ss).max(1.0)
+            } else {
+                f64::INFINITY
+            },
+        })
 }
 
 /// The maximum-likelihood camera: linear starts, Levenberg-Marquardt from each and from

@@ -1,0 +1,174 @@
+//! `[target]`: which known object the camera sees (the hexagon of the paper, AprilTags or
+//! a chessboard) and its geometry, in the config's length unit.
+
+use basepose_core::error::{Error, Result};
+use basepose_core::image::apriltag::TagFamily;
+use basepose_core::target::{AprilTagTarget, ChessboardTarget, HexagonTarget, TagSpec, Target};
+use basepose_core::Pose;
+use nalgebra::{Matrix4, Vector3};
+use serde::Deserialize;
+
+use crate::{cfg_error, Units};
+
+/// The kind of target (`[target] kind`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TargetKind {
+    /// Six vertices of a hexagonal head in cyclic order (`points`); the default.
+    #[default]
+    Hexagon,
+    /// One AprilTag or a bundle (`family`, `tags`).
+    Apriltags,
+    /// A chessboard (`cols`, `rows`, `square`).
+    Chessboard,
+}
+
+impl TargetKind {
+    /// The name in the config.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Hexagon => "hexagon",
+            Self::Apriltags => "apriltags",
+            Self::Chessboard => "chessboard",
+        }
+    }
+}
+
+/// One tag of `[[target.tags]]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TagConfig {
+    /// The tag id.
+    pub id: u32,
+    /// The side of the black square, in the target's unit.
+    pub size: f64,
+    /// The tag's pose in {R} as a 4×4 matrix (rows; translation in the target's unit);
+    /// the identity when absent.
+    pub ref_from_tag: Option<[[f64; 4]; 4]>,
+}
+
+/// `[target]`: the feature points in the reference frame and their unit.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TargetConfig {
+    /// Length unit of every length here (and of every translation printed): "m", "cm" or
+    /// "mm".
+    pub units: Units,
+    /// "hexagon" (default), "apriltags" or "chessboard".
+    #[serde(default)]
+    pub kind: TargetKind,
+    /// Hexagon: the six vertices (6 × 3) in {R}, in cyclic order around the outline.
+    #[serde(default)]
+    pub points: Vec<[f64; 3]>,
+    /// AprilTags: the family (default "tag36h11").
+    pub family: Option<String>,
+    /// AprilTags: the tags.
+    #[serde(default)]
+    pub tags: Vec<TagConfig>,
+    /// Chessboard: inner corners per row.
+    pub cols: Option<usize>,
+    /// Chessboard: rows of inner corners.
+    pub rows: Option<usize>,
+    /// Chessboard: the square side.
+    pub square: Option<f64>,
+}
+
+/// A built target of one of the kinds.
+#[derive(Debug, Clone)]
+pub enum BuiltTarget {
+    /// A hexagon.
+    Hexagon(HexagonTarget),
+    /// AprilTags.
+    AprilTags(AprilTagTarget),
+    /// A chessboard.
+    Chessboard(ChessboardTarget),
+}
+
+impl BuiltTarget {
+    /// The target as the trait object.
+    pub fn as_target(&self) -> &dyn Target {
+        match self {
+            Self::Hexagon(t) => t,
+            Self::AprilTags(t) => t,
+            Self::Chessboard(t) => t,
+        }
+    }
+}
+
+impl TargetConfig {
+    /// Rejects the fields of other kinds (`file` names the config in errors).
+    pub fn check_kind(&self, file: &str) -> Result<()> {
+        let given = [
+            ("points", !self.points.is_empty(), TargetKind::Hexagon),
+            ("family", self.family.is_some(), TargetKind::Apriltags),
+            ("tags", !self.tags.is_empty(), TargetKind::Apriltags),
+            ("cols", self.cols.is_some(), TargetKind::Chessboard),
+            ("rows", self.rows.is_some(), TargetKind::Chessboard),
+            ("square", self.square.is_some(), TargetKind::Chessboard),
+        ];
+        for (field, present, kind) in given {
+            if present && kind != self.kind {
+                return Err(cfg_error(format!(
+                    "config {file}: target.{field} does not apply to kind = \"{}\"",
+                    self.kind.name()
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// The target with every length multiplied by `scale` (1 keeps the config's unit; the
+    /// unit's metres give metres). `file` names the config in errors.
+    pub fn build(&self, scale: f64, file: &str) -> Result<BuiltTarget> {
+        let ctx = |field: &str, e: Error| cfg_error(format!("config {file}: target.{field}: {e}"));
+        let missing = |field: &str, kind: &str| {
+            cfg_error(format!(
+                "config {file}: target.{field} is required for kind = \"{kind}\""
+            ))
+        };
+        self.check_kind(file)?;
+        match self.kind {
+            TargetKind::Hexagon => {
+                let p = self
+                    .points
+                    .iter()
+                    .map(|p| Vector3::new(p[0], p[1], p[2]) * scale)
+                    .collect();
+                Ok(BuiltTarget::Hexagon(
+                    HexagonTarget::new(p).map_err(|e| ctx("points", e))?,
+                ))
+            }
+            TargetKind::Apriltags => {
+                if self.tags.is_empty() {
+                    return Err(missing("tags", "apriltags"));
+                }
+                let family =
+                    TagFamily::parse(self.family.as_deref().unwrap_or("tag36h11")).map_err(|e| ctx("family", e))?;
+                let mut specs = Vec::with_capacity(self.tags.len());
+                for (k, t) in self.tags.iter().enumerate() {
+                    let pose = match t.ref_from_tag {
+                        Some(m) => {
+                            let m = Matrix4::from_fn(|i, j| m[i][j]);
+                            let p = Pose::from_matrix("ref_from_tag", &m)
+                                .map_err(|e| ctx(&format!("tags[{k}].ref_from_tag"), e))?;
+                            Pose::new(p.rotation, p.translation * scale)
+                        }
+                        None => Pose::identity(),
+                    };
+                    specs.push(TagSpec::new(t.id, t.size * scale, pose));
+                }
+                Ok(BuiltTarget::AprilTags(
+                    AprilTagTarget::new(specs, family).map_err(|e| ctx("tags", e))?,
+                ))
+            }
+            TargetKind::Chessboard => {
+                let cols = self.cols.ok_or_else(|| missing("cols", "chessboard"))?;
+                let rows = self.rows.ok_or_else(|| missing("rows", "chessboard"))?;
+                let square = self.square.ok_or_else(|| missing("square", "chessboard"))?;
+                Ok(BuiltTarget::Chessboard(
+                    ChessboardTarget::new(cols, rows, square * scale).map_err(|e| ctx("cols/rows/square", e))?,
+                ))
+            }
+        }
+    }
+}

@@ -1,0 +1,89 @@
+//! `[target] kind`: AprilTags and chessboards in the config, built into the locator, and
+//! the errors that name the field.
+
+use std::path::Path;
+
+use basepose_config::Config;
+
+const HEAD: &str = r#"
+[camera]
+width = 640
+height = 480
+dx = 0.005
+dy = 0.005
+focal_mm = 4.0
+
+[arm]
+builtin = "youbot"
+joints = [1.9, 0.99, -3.3, 0.11, 3.25]
+"#;
+
+fn parse(target: &str) -> basepose_core::Result<Config> {
+    Config::parse(&format!("{HEAD}\n[target]\n{target}"), false, Path::new("t.toml"))
+}
+
+fn message(target: &str) -> String {
+    parse(target).unwrap_err().to_string()
+}
+
+#[test]
+fn chessboard_target_builds_in_metres_in_opencv_order() {
+    let cfg = parse("units = \"mm\"\nkind = \"chessboard\"\ncols = 9\nrows = 6\nsquare = 25.0").unwrap();
+    let pts = cfg.points();
+    assert_eq!(pts.len(), 54);
+    assert_eq!(pts[10], nalgebra::Vector3::new(25.0, 25.0, 0.0));
+    let m = cfg.points_m();
+    assert!((m[53].x - 0.2).abs() < 1e-12 && (m[53].y - 0.125).abs() < 1e-12);
+    let loc = cfg.locator(Path::new("t.toml")).unwrap();
+    assert_eq!(loc.target().kind(), "chessboard");
+    assert_eq!(loc.target_points().len(), 54);
+}
+
+#[test]
+fn apriltag_bundle_builds_with_poses_in_the_target_unit() {
+    let cfg = parse(
+        r#"units = "cm"
+kind = "apriltags"
+family = "tag25h9"
+tags = [
+  { id = 3, size = 8.0 },
+  { id = 5, size = 8.0, ref_from_tag = [[0, 0, 1, 6], [0, 1, 0, 0], [-1, 0, 0, 6], [0, 0, 0, 1]] },
+]"#,
+    )
+    .unwrap();
+    let pts = cfg.points();
+    assert_eq!(pts.len(), 8);
+    assert_eq!(pts[0], nalgebra::Vector3::new(-4.0, 4.0, 0.0));
+    // Tag 5's first corner (-4, 4, 0) turned onto the x = 6 face: (6, 4, 10).
+    assert!(
+        (pts[4] - nalgebra::Vector3::new(6.0, 4.0, 10.0)).norm() < 1e-12,
+        "{:?}",
+        pts[4]
+    );
+    let loc = cfg.locator(Path::new("t.toml")).unwrap();
+    assert_eq!(loc.target().kind(), "apriltags");
+    assert!(!loc.target().is_planar());
+    assert!((loc.target_points()[4].z - 0.1).abs() < 1e-12);
+}
+
+#[test]
+fn wrong_or_missing_fields_are_named() {
+    let m = message("units = \"mm\"\nkind = \"chessboard\"\ncols = 9\nrows = 6");
+    assert!(m.contains("target.square") && m.contains("t.toml"), "{m}");
+    let m = message("units = \"mm\"\nkind = \"chessboard\"\ncols = 9\nrows = 6\nsquare = 25.0\npoints = [[0, 0, 0]]");
+    assert!(m.contains("target.points") && m.contains("chessboard"), "{m}");
+    let m = message("units = \"mm\"\nkind = \"apriltags\"");
+    assert!(m.contains("target.tags"), "{m}");
+    let m = message("units = \"mm\"\nkind = \"apriltags\"\nfamily = \"tag99\"\ntags = [{ id = 0, size = 8.0 }]");
+    assert!(m.contains("target.family") && m.contains("tag99"), "{m}");
+    let m = message("units = \"mm\"\nkind = \"apriltags\"\ntags = [{ id = 0, size = -8.0 }]");
+    assert!(m.contains("size"), "{m}");
+    let m = message("units = \"mm\"\nkind = \"apriltags\"\ntags = [{ id = 0, size = 8.0, ref_from_tag = [[2, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]] }]");
+    assert!(m.contains("ref_from_tag"), "{m}");
+    let m = message("units = \"mm\"\nkind = \"apriltags\"\ntags = [{ id = 0, size = 8.0 }, { id = 0, size = 8.0 }]");
+    assert!(m.contains("id"), "{m}");
+    let m = message("units = \"mm\"\nkind = \"board\"\ncols = 9");
+    assert!(m.contains("kind") || m.contains("board"), "{m}");
+    let m = message("units = \"mm\"\ncols = 9\npoints = [[0, 0, 0]]");
+    assert!(m.contains("target.cols") && m.contains("hexagon"), "{m}");
+}
