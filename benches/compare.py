@@ -15,7 +15,11 @@ API and through the other libraries, and writes a Markdown section of tables:
 4. hexagon detection on rendered 768x494 frames: ``bp.detect_hexagon`` against OpenCV's
    Otsu + findContours + approxPolyDP + cornerSubPix;
 5. Python overhead: basepose from Python against the Rust criterion medians, and
-   ``estimate_camera_batch`` against a Python loop.
+   ``estimate_camera_batch`` against a Python loop;
+6. targets other tools use (``compare_targets.py``): chessboards against OpenCV's
+   findChessboardCorners + cornerSubPix, AprilTags against the C library
+   (pupil-apriltags) and OpenCV's ArUco, and the planar flip of one tag against
+   solvePnP IPPE_SQUARE and SQPNP.
 
 Conventions that need care (each is checked on noise-free input before anything is timed,
 and the script stops if a check fails):
@@ -922,6 +926,10 @@ def main() -> int:
     ov = run_overhead(sc, args.est_batch)
     log("hand-eye")
     he = run_hand_eye(sc, args.hand_eye_views, args.hand_eye_trials, args.seed)
+    log("chessboards, AprilTags, the planar flip")
+    import compare_targets  # noqa: E402 (next to this script)
+
+    targets_md = compare_targets.sections()
     crit = read_criterion(args.criterion_dir)
 
     md = []
@@ -1086,6 +1094,8 @@ def main() -> int:
         rows.append([label, fmt(r), fmt(10.0 * t), fmt_time(tm)])
     md.append(table(["method", "rot RMS (°)", "T RMS (mm)", "time/call"], rows))
 
+    md.append("\n" + targets_md)
+
     # Targets.
     md.append("\n## Targets (issue 8), judged on the ratios of this run\n")
     rows = []
@@ -1148,4 +1158,8 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    rc = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    # pupil-apriltags' detectors must not be destroyed (see compare_targets._KEEP).
+    os._exit(rc)

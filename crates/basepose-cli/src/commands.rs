@@ -187,6 +187,53 @@ pub(crate) fn commanded_camera(
     Ok((intr, ref_from_base * base_from_hand * *loc.hand_from_camera()))
 }
 
+/// The image of the configured target: the hexagon's filled outline, a chessboard's
+/// squares or one tag36h11 tag (ids 0 to 15), through the pinhole (distortion bends the
+/// hexagon's edges only).
+fn render_configured(
+    cfg: &Config,
+    file: &Path,
+    loc: &Locator,
+    intr: &camera::Intrinsics,
+    ref_from_camera: &Pose,
+    opts: &RenderOptions,
+) -> Result<basepose_core::GrayImage, Fail> {
+    use basepose_config::BuiltTarget;
+    use basepose_core::image::render_patterns::{render_chessboard, render_tag36h11};
+    use basepose_core::nalgebra::Vector3;
+    let s = loc.sensor();
+    let quad = |points: &[Vector3<f64>]| -> Result<[basepose_core::nalgebra::Vector2<f64>; 4], Fail> {
+        let px = camera::project_points(s, intr, ref_from_camera, points).processing("projecting the target")?;
+        Ok([px[0], px[1], px[2], px[3]])
+    };
+    match cfg.target_m(file)? {
+        BuiltTarget::Hexagon(_) => {
+            render_target(loc.target_points(), s, intr, ref_from_camera, opts).processing("rendering")
+        }
+        BuiltTarget::Chessboard(b) => {
+            let (w, h, q) = (b.cols() as f64 * b.square(), b.rows() as f64 * b.square(), b.square());
+            let outline = quad(&[
+                Vector3::new(-q, -q, 0.0),
+                Vector3::new(w, -q, 0.0),
+                Vector3::new(w, h, 0.0),
+                Vector3::new(-q, h, 0.0),
+            ])?;
+            Ok(render_chessboard(s.width, s.height, b.cols(), b.rows(), &outline, opts)
+                .processing("rendering")?
+                .0)
+        }
+        BuiltTarget::AprilTags(t) if t.tags().len() == 1 => {
+            let corners = quad(loc.target_points())?;
+            render_tag36h11(s.width, s.height, t.tags()[0].id, &corners, opts)
+                .processing("rendering the tag (tag36h11 ids 0 to 15)")
+        }
+        BuiltTarget::AprilTags(_) => Err(Fail::usage(format!(
+            "config {}: render draws one AprilTag; this target has several",
+            file.display()
+        ))),
+    }
+}
+
 /// `basepose render`: the image the arm's camera sees from the commanded base pose.
 #[allow(clippy::too_many_arguments)]
 pub fn render(
@@ -209,8 +256,7 @@ pub fn render(
         seed,
         ..RenderOptions::default()
     };
-    let img =
-        render_target(loc.target_points(), loc.sensor(), &intr, &ref_from_camera, &opts).processing("rendering")?;
+    let img = render_configured(&cfg, config, &loc, &intr, &ref_from_camera, &opts)?;
     std::fs::write(out, img.to_png().processing("encoding PNG")?)
         .processing(format!("cannot write {}", out.display()))?;
     let px =
