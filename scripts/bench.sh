@@ -20,7 +20,7 @@ SECONDS=0
 
 step "(a) venv .venv-bench and packages"
 [ -x "$VENV/bin/python" ] || python3 -m venv "$VENV"
-"${PIP[@]}" maturin numpy opencv-python-headless pin
+"${PIP[@]}" maturin numpy opencv-python-headless pin pupil-apriltags
 if ! "${PIP[@]}" poselib; then
   echo "poselib did not install: its rows are skipped" >&2
 fi
@@ -84,7 +84,7 @@ moments apart. Trust the ratios more than the absolute numbers.
 
 \`\`\`sh
 python3 -m venv .venv-bench
-.venv-bench/bin/python -m pip install maturin numpy opencv-python-headless pin
+.venv-bench/bin/python -m pip install maturin numpy opencv-python-headless pin pupil-apriltags
 .venv-bench/bin/python -m pip install poselib          # optional: skipped if it fails
 VIRTUAL_ENV=\$PWD/.venv-bench .venv-bench/bin/maturin develop --release -m crates/basepose-py/Cargo.toml
 cargo bench --bench estimate --bench fk --bench detect --bench locate --bench calibrate -- --warm-up-time 1 --measurement-time 3

@@ -3,6 +3,8 @@
 //! `detections_reference.json` (pupil-apriltags, same settings), and on synthetic tags
 //! with known corners.
 
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
 use std::path::PathBuf;
 
 use basepose::image::apriltag::{detect_apriltags, AprilTagOptions, TagFamily};
@@ -89,8 +91,8 @@ fn synthetic_tag_corners_are_sub_tenth_pixel() {
         let found = detect_apriltags(&image, &AprilTagOptions::default()).unwrap();
         assert_eq!(found.len(), 1, "render {k}");
         assert_eq!(found[0].id, id);
-        for j in 0..4 {
-            let e = found[0].corners[j] - corners[j];
+        for (j, corner) in corners.iter().enumerate() {
+            let e = found[0].corners[j] - corner;
             assert!(e.norm() < 1.0, "render {k} corner {j}: order or position off by {e:?}");
             sum_sq += e.norm_squared();
             n += 1;

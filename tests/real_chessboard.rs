@@ -2,6 +2,8 @@
 //! of a 9×6 board) against OpenCV's `findChessboardCorners` + `cornerSubPix` corners in
 //! `chessboard_corners_opencv.json` (made by `make_reference.py` there).
 
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
 use std::path::PathBuf;
 
 use basepose::image::chessboard::{detect_chessboard, ChessboardOptions};

@@ -1,6 +1,8 @@
 //! One AprilTag seen nearly face on: the estimate reports the planar flip as its rival,
 //! and a tag bundle on two faces of a bracket gives f and S from one view.
 
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
 use basepose::image::apriltag::TagFamily;
 use basepose::nalgebra::{Matrix3, Vector3};
 use basepose::rng::SceneRng;

@@ -1,6 +1,8 @@
 //! `[target] kind`: AprilTags and chessboards in the config, built into the locator, and
 //! the errors that name the field.
 
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
 use std::path::Path;
 
 use basepose_config::Config;

@@ -32,6 +32,9 @@ pub struct PyTarget {
     inner: Arc<dyn Target>,
 }
 
+/// Two arrays returned together: (points, pixels) or (image, corners).
+type ArrayPair<'py, A> = (Bound<'py, PyArray2<A>>, Bound<'py, PyArray2<f64>>);
+
 fn points3_to_array<'py>(py: Python<'py>, pts: &[nalgebra::Vector3<f64>]) -> Bound<'py, PyArray2<f64>> {
     Array2::from_shape_fn((pts.len(), 3), |(i, j)| pts[i][j]).into_pyarray(py)
 }
@@ -113,7 +116,7 @@ impl PyTarget {
         py: Python<'py>,
         image: &Bound<'py, PyAny>,
         sensor: Option<&PySensor>,
-    ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+    ) -> PyResult<ArrayPair<'py, f64>> {
         let img = image_arg(image, "image")?;
         let sensor: Sensor = match sensor {
             Some(s) => s.inner,
@@ -309,7 +312,7 @@ fn render_chessboard<'py>(
     blur_sigma: f64,
     noise_sigma: f64,
     seed: u64,
-) -> PyResult<(Bound<'py, PyArray2<u8>>, Bound<'py, PyArray2<f64>>)> {
+) -> PyResult<ArrayPair<'py, u8>> {
     let q = quad_arg(outline, "outline")?;
     let o = render_opts(blur_sigma, noise_sigma, seed);
     let (img, corners) = py

@@ -3,7 +3,7 @@
 //! The corners are found by the `calib-targets` detector (ChESS X-junction responses and
 //! a topological grid fit that labels every corner with its grid cell), ordered by the
 //! rules OpenCV's order follows, and refined by gradient orthogonality
-//! ([`super::subpix`], OpenCV's `cornerSubPix` iteration).
+//! (Förstner's operator, OpenCV's `cornerSubPix` iteration; `docs/method.md` §13.1).
 //!
 //! OpenCV's order: `cols` corners per row, `rows` rows, row by row; the grid is
 //! right-handed in the image (from a row's direction to the next row's is a clockwise

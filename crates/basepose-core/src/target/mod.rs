@@ -81,6 +81,9 @@ pub struct TargetObservation {
 /// The detector-specific part of a [`TargetObservation`].
 #[derive(Debug, Clone)]
 #[non_exhaustive]
+// One per detection, moved once: boxing the hexagon's payload would change the public
+// pattern of its variant for no measurable gain.
+#[allow(clippy::large_enum_variant)]
 pub enum ObservationDetail {
     /// The hexagon detector's outline and the labelling of its corners.
     Hexagon {
