@@ -39,6 +39,25 @@ fn points3_to_array<'py>(py: Python<'py>, pts: &[nalgebra::Vector3<f64>]) -> Bou
     Array2::from_shape_fn((pts.len(), 3), |(i, j)| pts[i][j]).into_pyarray(py)
 }
 
+/// A non-negative integer argument; out of range (negative, or beyond `T`) is an
+/// InvalidInputError naming the argument, a non-integer a TypeError.
+fn int_arg<T: TryFrom<u64>>(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<T> {
+    let too_big = || invalid(name, format!("must be a non-negative integer in range, got {obj}"));
+    let v: u64 = obj.extract().map_err(|e: PyErr| {
+        if e.is_instance_of::<pyo3::exceptions::PyOverflowError>(obj.py()) {
+            too_big()
+        } else {
+            e
+        }
+    })?;
+    T::try_from(v).map_err(|_| too_big())
+}
+
+fn pattern_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(usize, usize)> {
+    let (a, b): (Bound<'_, PyAny>, Bound<'_, PyAny>) = obj.extract()?;
+    Ok((int_arg(&a, name)?, int_arg(&b, name)?))
+}
+
 fn family_arg(family: &str) -> PyResult<TagFamily> {
     TagFamily::parse(family).py_err()
 }
@@ -82,7 +101,8 @@ impl PyTarget {
     /// A chessboard of `cols` x `rows` inner corners and squares of side `square`; corner
     /// r*cols + c (OpenCV's order) at (c*square, r*square, 0).
     #[staticmethod]
-    fn chessboard(cols: usize, rows: usize, square: f64) -> PyResult<Self> {
+    fn chessboard(cols: &Bound<'_, PyAny>, rows: &Bound<'_, PyAny>, square: f64) -> PyResult<Self> {
+        let (cols, rows) = (int_arg(cols, "cols")?, int_arg(rows, "rows")?);
         Ok(Self {
             inner: Arc::new(ChessboardTarget::new(cols, rows, square).py_err()?),
         })
@@ -209,10 +229,11 @@ impl PyTagDetection {
 /// AprilTags in an (H, W) uint8 image through the reference C library: a list of
 /// `TagDetection`, sorted by id, corners in basepose's pixel convention (pixel centres at
 /// integers; the C library's corners minus 0.5 px). `family`: "tag36h11" (default),
-/// "tag25h9", "tag16h5" or "tagStandard41h12"; `decimation` 1 keeps full resolution.
+/// "tag25h9", "tag16h5" or "tagStandard41h12"; `decimation` 1 keeps full resolution;
+/// `max_hamming` (default 2) bits corrected at most; `threads` (default 1).
 #[pyfunction]
 #[pyo3(signature = (image, family="tag36h11", *, decimation=1.0, blur_sigma=0.0, refine_edges=true,
-    sharpening=0.25, max_hamming=2, threads=1))]
+    sharpening=0.25, max_hamming=None, threads=None))]
 #[allow(clippy::too_many_arguments)]
 fn detect_apriltags(
     py: Python<'_>,
@@ -222,10 +243,12 @@ fn detect_apriltags(
     blur_sigma: f32,
     refine_edges: bool,
     sharpening: f64,
-    max_hamming: usize,
-    threads: u8,
+    max_hamming: Option<&Bound<'_, PyAny>>,
+    threads: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Vec<PyTagDetection>> {
     let img = image_arg(image, "image")?;
+    let max_hamming: usize = max_hamming.map_or(Ok(2), |v| int_arg(v, "max_hamming"))?;
+    let threads: u8 = threads.map_or(Ok(1), |v| int_arg(v, "threads"))?;
     let mut options = AprilTagOptions::for_family(family_arg(family)?);
     options.decimation = decimation;
     options.blur_sigma = blur_sigma;
@@ -246,10 +269,12 @@ fn detect_apriltags(
 fn detect_chessboard<'py>(
     py: Python<'py>,
     image: &Bound<'py, PyAny>,
-    pattern: (usize, usize),
-    half_window: Option<u32>,
+    pattern: &Bound<'py, PyAny>,
+    half_window: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let img = image_arg(image, "image")?;
+    let pattern = pattern_arg(pattern, "pattern")?;
+    let half_window: Option<u32> = half_window.map(|h| int_arg(h, "half_window")).transpose()?;
     let options = ChessboardOptions {
         subpix_half_window: half_window,
         ..ChessboardOptions::default()
@@ -279,18 +304,21 @@ fn render_opts(blur_sigma: f64, noise_sigma: f64, seed: u64) -> RenderOptions {
 /// square's outer corners are `corners` (4, 2), in the order `detect_apriltags` reports
 /// them; white 220 around, black 30; exact pixel coverage, then blur and noise.
 #[pyfunction]
-#[pyo3(signature = (width, height, id, corners, *, blur_sigma=0.0, noise_sigma=0.0, seed=0))]
+#[pyo3(signature = (width, height, id, corners, *, blur_sigma=0.0, noise_sigma=0.0, seed=None))]
 #[allow(clippy::too_many_arguments)]
 fn render_apriltag<'py>(
     py: Python<'py>,
-    width: u32,
-    height: u32,
-    id: u32,
+    width: &Bound<'py, PyAny>,
+    height: &Bound<'py, PyAny>,
+    id: &Bound<'py, PyAny>,
     corners: &Bound<'py, PyAny>,
     blur_sigma: f64,
     noise_sigma: f64,
-    seed: u64,
+    seed: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArray2<u8>>> {
+    let (width, height, id): (u32, u32, u32) =
+        (int_arg(width, "width")?, int_arg(height, "height")?, int_arg(id, "id")?);
+    let seed: u64 = seed.map_or(Ok(0), |v| int_arg(v, "seed"))?;
     let c = quad_arg(corners, "corners")?;
     let o = render_opts(blur_sigma, noise_sigma, seed);
     let img = py.detach(|| render_tag36h11(width, height, id, &c, &o)).py_err()?;
@@ -301,18 +329,21 @@ fn render_apriltag<'py>(
 /// `outline` (4, 2) (the dark first square's corner, then along its row): returns (image,
 /// true inner corners (cols*rows, 2) in OpenCV's order).
 #[pyfunction]
-#[pyo3(signature = (width, height, pattern, outline, *, blur_sigma=0.0, noise_sigma=0.0, seed=0))]
+#[pyo3(signature = (width, height, pattern, outline, *, blur_sigma=0.0, noise_sigma=0.0, seed=None))]
 #[allow(clippy::too_many_arguments)]
 fn render_chessboard<'py>(
     py: Python<'py>,
-    width: u32,
-    height: u32,
-    pattern: (usize, usize),
+    width: &Bound<'py, PyAny>,
+    height: &Bound<'py, PyAny>,
+    pattern: &Bound<'py, PyAny>,
     outline: &Bound<'py, PyAny>,
     blur_sigma: f64,
     noise_sigma: f64,
-    seed: u64,
+    seed: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<ArrayPair<'py, u8>> {
+    let (width, height): (u32, u32) = (int_arg(width, "width")?, int_arg(height, "height")?);
+    let seed: u64 = seed.map_or(Ok(0), |v| int_arg(v, "seed"))?;
+    let pattern = pattern_arg(pattern, "pattern")?;
     let q = quad_arg(outline, "outline")?;
     let o = render_opts(blur_sigma, noise_sigma, seed);
     let (img, corners) = py

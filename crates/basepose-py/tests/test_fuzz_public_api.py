@@ -52,6 +52,11 @@ except ModuleNotFoundError:  # Python < 3.11: the Locator rows are skipped
     CONFIG = LOCATOR = LOC_Q = None
 
 ESTIMATE = bp.estimate_camera(BOLT_CM, PX150, SENSOR, sigma_px=0.25)
+TAG_CORNERS = np.array([[100.0, 160.0], [160.0, 160.0], [160.0, 100.0], [100.0, 100.0]])
+TAG_IMAGE = bp.render_apriltag(256, 256, 0, TAG_CORNERS, blur_sigma=0.7)
+BOARD_OUTLINE = np.array([[20.0, 20.0], [220.0, 20.0], [220.0, 160.0], [20.0, 160.0]])
+BOARD_IMAGE, _ = bp.render_chessboard(256, 192, (9, 6), BOARD_OUTLINE)
+TAG_TARGET = bp.Target.apriltags({0: (0.1, np.eye(4))})
 DH_ROWS = [
     {"a": 0.1, "alpha": 0.5, "d": 0.2, "theta": 0.0},
     {"a": 0.3, "alpha": 0.0, "d": 0.0, "theta": 0.1, "kind": "prismatic"},
@@ -150,6 +155,14 @@ CALLS = {
         {"focal_mm": 17.5, "scale": 1.0, "sigma_px": 0.25, "k": 1, "samples": 300},
     ),
     "calibrate_intrinsics": (bp.calibrate_intrinsics, (CAL_VIEWS, SENSOR), {"sigma_px": 0.25}),
+    "Target.hexagon": (bp.Target.hexagon, (BOLT_CM,), {}),
+    "Target.apriltags": (bp.Target.apriltags, ({0: (0.1, np.eye(4))},), {"family": "tag36h11"}),
+    "Target.chessboard": (bp.Target.chessboard, (9, 6, 25.0), {}),
+    "Target.detect": (TAG_TARGET.detect, (TAG_IMAGE,), {"sensor": None}),
+    "detect_apriltags": (bp.detect_apriltags, (TAG_IMAGE,), {"family": "tag36h11", "decimation": 1.0}),
+    "detect_chessboard": (bp.detect_chessboard, (BOARD_IMAGE, (9, 6)), {"half_window": 4}),
+    "render_apriltag": (bp.render_apriltag, (256, 256, 0, TAG_CORNERS), {"blur_sigma": 0.7, "noise_sigma": 2.0}),
+    "render_chessboard": (bp.render_chessboard, (256, 192, (9, 6), BOARD_OUTLINE), {"noise_sigma": 2.0}),
     "calibrate_hand_eye": (
         bp.calibrate_hand_eye,
         ([CHAIN.fk(q) for q in Q_VIEWS], CAMERAS),
@@ -182,6 +195,8 @@ NOT_CALLED = {
     "BaseEstimate",
     "ViewPlan",
     "IntrinsicsCalibration",
+    "Target",
+    "TagDetection",
 } | set(ENUM_NAMES)
 
 

@@ -587,8 +587,8 @@ def detect_apriltags(
     blur_sigma: float = 0.0,
     refine_edges: bool = True,
     sharpening: float = 0.25,
-    max_hamming: int = 2,
-    threads: int = 1,
+    max_hamming: Optional[int] = None,
+    threads: Optional[int] = None,
 ) -> List[TagDetection]: ...
 def detect_chessboard(
     image: npt.NDArray[np.uint8], pattern: Tuple[int, int], *, half_window: Optional[int] = None
@@ -601,7 +601,7 @@ def render_apriltag(
     *,
     blur_sigma: float = 0.0,
     noise_sigma: float = 0.0,
-    seed: int = 0,
+    seed: Optional[int] = None,
 ) -> npt.NDArray[np.uint8]: ...
 def render_chessboard(
     width: int,
@@ -611,5 +611,5 @@ def render_chessboard(
     *,
     blur_sigma: float = 0.0,
     noise_sigma: float = 0.0,
-    seed: int = 0,
+    seed: Optional[int] = None,
 ) -> Tuple[npt.NDArray[np.uint8], _FloatArray]: ...
