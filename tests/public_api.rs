@@ -31,6 +31,22 @@ fn first_program_signatures() {
 }
 
 #[test]
+fn target_signatures() {
+    use basepose_core::{
+        detect_apriltags, detect_chessboard, AprilTagOptions, AprilTagTarget, ChessboardOptions, ChessboardTarget,
+        GrayImage, RivalMinimum, TagDetection, TagFamily, TagSpec,
+    };
+    let _: fn(&GrayImage, usize, usize, &ChessboardOptions) -> Result<Vec<Vector2<f64>>> = detect_chessboard;
+    let _: fn(&GrayImage, &AprilTagOptions) -> Result<Vec<TagDetection>> = detect_apriltags;
+    let _: fn(usize, usize, f64) -> Result<ChessboardTarget> = ChessboardTarget::new;
+    let _: fn(Vec<TagSpec>, TagFamily) -> Result<AprilTagTarget> = AprilTagTarget::new;
+    let _: fn(u32, f64, TagFamily) -> Result<AprilTagTarget> = AprilTagTarget::single;
+    let _: fn(u32, f64, Pose) -> TagSpec = TagSpec::new;
+    let _: fn(&str) -> Result<TagFamily> = TagFamily::parse;
+    let _: fn(&CameraEstimate) -> &Option<RivalMinimum> = |e| &e.rival;
+}
+
+#[test]
 fn old_module_paths_keep_working() {
     let _: fn(&[Vector3<f64>], &[Vector2<f64>], &Sensor, &EstimateOptions) -> Result<CameraEstimate> =
         basepose_core::refine::estimate_camera;
