@@ -19,6 +19,10 @@ API and through the other libraries, and writes a Markdown section of tables:
 6. hand-eye calibration against ``cv2.calibrateHandEye``;
 7. multi-image calibration on real photos (OpenCV's sample chessboards, OpenCV's corners):
    ``bp.calibrate_intrinsics`` against ``cv2.calibrateCamera`` (``compare_real_calibration.py``).
+8. targets other tools use (``compare_targets.py``): chessboards against OpenCV's
+   findChessboardCorners + cornerSubPix, AprilTags against the C library
+   (pupil-apriltags) and OpenCV's ArUco, and the planar flip of one tag against
+   solvePnP IPPE_SQUARE and SQPNP.
 
 Conventions that need care (each is checked on noise-free input before anything is timed,
 and the script stops if a check fails):
@@ -942,6 +946,10 @@ def main() -> int:
     he = run_hand_eye(sc, args.hand_eye_views, args.hand_eye_trials, args.seed)
     log("real-photo calibration")
     rc = real_calibration.run(time_interleaved)
+    log("chessboards, AprilTags, the planar flip")
+    import compare_targets  # noqa: E402 (next to this script)
+
+    targets_md = compare_targets.sections()
     crit = read_criterion(args.criterion_dir)
 
     md = []
@@ -1107,6 +1115,7 @@ def main() -> int:
     md.append(table(["method", "rot RMS (°)", "T RMS (mm)", "time/call"], rows))
 
     md += real_calibration.markdown(rc, table, fmt_time)
+    md.append("\n" + targets_md)
 
     # Targets.
     md.append("\n## Targets (issue 8), judged on the ratios of this run\n")
@@ -1171,4 +1180,8 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    rc = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    # pupil-apriltags' detectors must not be destroyed (see compare_targets._KEEP).
+    os._exit(rc)

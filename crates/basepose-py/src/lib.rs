@@ -33,6 +33,7 @@ mod plan;
 mod refine;
 mod rotation;
 mod state;
+mod target;
 
 use pyo3::prelude::*;
 
@@ -54,5 +55,6 @@ fn _basepose(m: &Bound<'_, PyModule>) -> PyResult<()> {
     kinematics::register(m)?;
     rotation::register(m)?;
     m.add_function(wrap_pyfunction!(state::unpickle, m)?)?;
+    target::register(m)?;
     Ok(())
 }

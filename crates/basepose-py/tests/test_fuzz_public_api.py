@@ -65,6 +65,11 @@ atexit.register(shutil.rmtree, SAVE_DIR, ignore_errors=True)
 def save_in_scratch(name, format="ros"):
     return CAMERA.save(SAVE_DIR / str(name).lstrip("/").replace("..", "_"), format=format)
 
+TAG_CORNERS = np.array([[100.0, 160.0], [160.0, 160.0], [160.0, 100.0], [100.0, 100.0]])
+TAG_IMAGE = bp.render_apriltag(256, 256, 0, TAG_CORNERS, blur_sigma=0.7)
+BOARD_OUTLINE = np.array([[20.0, 20.0], [220.0, 20.0], [220.0, 160.0], [20.0, 160.0]])
+BOARD_IMAGE, _ = bp.render_chessboard(256, 192, (9, 6), BOARD_OUTLINE)
+TAG_TARGET = bp.Target.apriltags({0: (0.1, np.eye(4))})
 DH_ROWS = [
     {"a": 0.1, "alpha": 0.5, "d": 0.2, "theta": 0.0},
     {"a": 0.3, "alpha": 0.0, "d": 0.0, "theta": 0.1, "kind": "prismatic"},
@@ -169,6 +174,14 @@ CALLS = {
     ),
     "load_camera": (bp.load_camera, (LEFT_YML,), {"pixel_pitch_mm": 0.006}),
     "Camera.save": (save_in_scratch, ("camera.yml",), {"format": "opencv"}),
+    "Target.hexagon": (bp.Target.hexagon, (BOLT_CM,), {}),
+    "Target.apriltags": (bp.Target.apriltags, ({0: (0.1, np.eye(4))},), {"family": "tag36h11"}),
+    "Target.chessboard": (bp.Target.chessboard, (9, 6, 25.0), {}),
+    "Target.detect": (TAG_TARGET.detect, (TAG_IMAGE,), {"sensor": None}),
+    "detect_apriltags": (bp.detect_apriltags, (TAG_IMAGE,), {"family": "tag36h11", "decimation": 1.0}),
+    "detect_chessboard": (bp.detect_chessboard, (BOARD_IMAGE, (9, 6)), {"half_window": 4}),
+    "render_apriltag": (bp.render_apriltag, (256, 256, 0, TAG_CORNERS), {"blur_sigma": 0.7, "noise_sigma": 2.0}),
+    "render_chessboard": (bp.render_chessboard, (256, 192, (9, 6), BOARD_OUTLINE), {"noise_sigma": 2.0}),
     "calibrate_hand_eye": (
         bp.calibrate_hand_eye,
         ([CHAIN.fk(q) for q in Q_VIEWS], CAMERAS),
@@ -217,6 +230,8 @@ NOT_CALLED = {
     "ViewPlan",
     "IntrinsicsCalibration",
     "Camera",
+    "Target",
+    "TagDetection",
 } | set(ENUM_NAMES)
 
 

@@ -435,6 +435,7 @@ pub fn solve_lines(
         unobservable: false,
         report: None,
         misfit: None,
+        rival: None,
     })
 }
 

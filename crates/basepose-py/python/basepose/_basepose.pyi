@@ -387,6 +387,16 @@ class CameraEstimate:
     def rms_px(self) -> float:
         """Root-mean-square reprojection distance in pixels."""
     @property
+    def rival_pose(self) -> Optional[_FloatArray]:
+        """ref_from_camera (4x4) of the best other minimum (for one planar tag, usually its
+        planar flip), or None when every start reached the same minimum."""
+    @property
+    def rival_cost_ratio(self) -> Optional[float]:
+        """The rival's cost over the estimate's (>= 1): near 1, the image cannot tell the two apart."""
+    @property
+    def rival_rms_px(self) -> Optional[float]:
+        """The rival's RMS reprojection distance in pixels."""
+    @property
     def covariance(self) -> Optional[_FloatArray]:
         """Covariance (8x8) of (f, S, dtheta_x, dtheta_y, dtheta_z, Tx, Ty, Tz) with
         R = exp([dtheta]x) R_hat; parameters held fixed have zero rows; None for the linear
@@ -1095,5 +1105,74 @@ def calibrate_hand_eye(
 
 def _unpickle(class_name: str, state: bytes) -> object:
     """Rebuilds a pickled basepose object (what the classes' ``__reduce__`` names; not for direct use)."""
+
+
+@final
+class Target:
+    @staticmethod
+    def hexagon(points: _ArrayLike) -> "Target": ...
+    @staticmethod
+    def apriltags(tags: Dict[int, Tuple[float, _ArrayLike]], family: str = "tag36h11") -> "Target": ...
+    @staticmethod
+    def chessboard(cols: int, rows: int, square: float) -> "Target": ...
+    @property
+    def kind(self) -> str: ...
+    @property
+    def object_points(self) -> _FloatArray: ...
+    @property
+    def is_planar(self) -> bool: ...
+    def detect(
+        self, image: npt.NDArray[np.uint8], sensor: Optional[Sensor] = None
+    ) -> Tuple[_FloatArray, _FloatArray]: ...
+
+@final
+class TagDetection:
+    @property
+    def id(self) -> int: ...
+    @property
+    def family(self) -> str: ...
+    @property
+    def corners(self) -> _FloatArray: ...
+    @property
+    def center(self) -> Tuple[float, float]: ...
+    @property
+    def hamming(self) -> int: ...
+    @property
+    def decision_margin(self) -> float: ...
+
+def detect_apriltags(
+    image: npt.NDArray[np.uint8],
+    family: str = "tag36h11",
+    *,
+    decimation: float = 1.0,
+    blur_sigma: float = 0.0,
+    refine_edges: bool = True,
+    sharpening: float = 0.25,
+    max_hamming: Optional[int] = None,
+    threads: Optional[int] = None,
+) -> List[TagDetection]: ...
+def detect_chessboard(
+    image: npt.NDArray[np.uint8], pattern: Tuple[int, int], *, half_window: Optional[int] = None
+) -> _FloatArray: ...
+def render_apriltag(
+    width: int,
+    height: int,
+    id: int,
+    corners: _ArrayLike,
+    *,
+    blur_sigma: float = 0.0,
+    noise_sigma: float = 0.0,
+    seed: Optional[int] = None,
+) -> npt.NDArray[np.uint8]: ...
+def render_chessboard(
+    width: int,
+    height: int,
+    pattern: Tuple[int, int],
+    outline: _ArrayLike,
+    *,
+    blur_sigma: float = 0.0,
+    noise_sigma: float = 0.0,
+    seed: Optional[int] = None,
+) -> Tuple[npt.NDArray[np.uint8], _FloatArray]: ...
 
 # pyo3 builds __all__ of the extension at import; the stub lists the names themselves.
