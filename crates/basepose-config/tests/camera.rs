@@ -1,5 +1,3 @@
-// The expected values are the files' own digits, as OpenCV wrote them.
-#![allow(clippy::excessive_precision)]
 //! Whole cameras from real calibration files (OpenCV's own calibration of its sample left
 //! camera, ROS camera_info files from `tests/data/real/`), their round trips, and
 //! `[camera] file` in the config.

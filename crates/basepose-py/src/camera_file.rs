@@ -73,6 +73,25 @@ impl PyCamera {
         py.detach(|| self.inner.save(&path, f)).py_err()
     }
 
+    /// Pickles the sensor, the intrinsics and the name (no file is read on unpickling).
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        let c = &self.inner;
+        crate::state::reduce(py, "Camera", &(c.sensor, c.intrinsics, &c.name))
+    }
+
+    /// The camera as a JSON-ready dict: name, sensor, K, distortion, focal_mm, scale.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+        let c = &self.inner;
+        let d = pyo3::types::PyDict::new(py);
+        d.set_item("name", c.name.clone())?;
+        d.set_item("sensor", crate::camera::sensor_dict(py, &c.sensor)?)?;
+        d.set_item("K", crate::state::rows(py, &c.intrinsics.k_matrix(&c.sensor))?)?;
+        d.set_item("distortion", c.intrinsics.distortion.to_opencv().to_vec())?;
+        d.set_item("focal_mm", c.intrinsics.focal_mm)?;
+        d.set_item("scale", c.intrinsics.scale)?;
+        Ok(d)
+    }
+
     fn __repr__(&self) -> String {
         let s = &self.inner.sensor;
         let i = &self.inner.intrinsics;
@@ -93,6 +112,20 @@ impl PyCamera {
             d[3],
             d[4]
         )
+    }
+}
+
+impl PyCamera {
+    /// The object a pickle of `Camera` holds.
+    pub fn from_state(state: &[u8]) -> PyResult<Self> {
+        let (sensor, intrinsics, name) = crate::state::decode("Camera", state)?;
+        Ok(Self {
+            inner: Camera {
+                sensor,
+                intrinsics,
+                name,
+            },
+        })
     }
 }
 

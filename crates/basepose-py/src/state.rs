@@ -48,10 +48,12 @@ pub fn reduce<'py, T: Serialize>(py: Python<'py>, class: &str, value: &T) -> PyR
 pub fn unpickle(py: Python<'_>, class_name: &str, state: &[u8]) -> PyResult<Py<PyAny>> {
     use crate::calibrate::PyIntrinsicsCalibration;
     use crate::camera::PyCameraEstimate;
+    use crate::camera_file::PyCamera;
     use crate::fuse::PyBaseEstimate;
     use crate::kinematics::PySerialChain;
     use crate::locate::{PyLocation, PyLocator};
     use crate::plan::PyViewPlan;
+    use crate::target::{PyTagDetection, PyTarget};
     let obj = match class_name {
         "CameraEstimate" => Py::new(py, PyCameraEstimate::from_state(state)?)?.into_any(),
         "SerialChain" => Py::new(py, PySerialChain::from_state(state)?)?.into_any(),
@@ -60,6 +62,9 @@ pub fn unpickle(py: Python<'_>, class_name: &str, state: &[u8]) -> PyResult<Py<P
         "BaseEstimate" => Py::new(py, PyBaseEstimate::from_state(state)?)?.into_any(),
         "ViewPlan" => Py::new(py, PyViewPlan::from_state(state)?)?.into_any(),
         "IntrinsicsCalibration" => Py::new(py, PyIntrinsicsCalibration::from_state(state)?)?.into_any(),
+        "Camera" => Py::new(py, PyCamera::from_state(state)?)?.into_any(),
+        "Target" => Py::new(py, PyTarget::from_state(state)?)?.into_any(),
+        "TagDetection" => Py::new(py, PyTagDetection::from_state(state)?)?.into_any(),
         other => {
             return Err(invalid(
                 "class_name",

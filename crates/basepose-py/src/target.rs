@@ -30,6 +30,33 @@ use basepose_core::RenderOptions;
 #[derive(Debug)]
 pub struct PyTarget {
     inner: Arc<dyn Target>,
+    /// What it was made from: its pickle.
+    spec: TargetSpec,
+}
+
+/// The arguments a target was made from (the trait object cannot be serialised itself).
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+enum TargetSpec {
+    Hexagon(Vec<nalgebra::Vector3<f64>>),
+    AprilTags(Vec<(u32, f64, Pose)>, TagFamily),
+    Chessboard(usize, usize, f64),
+}
+
+impl TargetSpec {
+    /// The target these arguments make.
+    fn build(&self) -> PyResult<Arc<dyn Target>> {
+        Ok(match self {
+            Self::Hexagon(p) => Arc::new(HexagonTarget::new(p.clone()).py_err()?),
+            Self::AprilTags(tags, family) => {
+                let specs = tags
+                    .iter()
+                    .map(|&(id, size, pose)| TagSpec::new(id, size, pose))
+                    .collect();
+                Arc::new(AprilTagTarget::new(specs, *family).py_err()?)
+            }
+            Self::Chessboard(cols, rows, square) => Arc::new(ChessboardTarget::new(*cols, *rows, *square).py_err()?),
+        })
+    }
 }
 
 /// Two arrays returned together: (points, pixels) or (image, corners).
@@ -67,9 +94,10 @@ impl PyTarget {
     /// The paper's hexagon head: six vertices (6, 3) in cyclic order.
     #[staticmethod]
     fn hexagon(points: &Bound<'_, PyAny>) -> PyResult<Self> {
-        let p = points3(points, "points")?;
+        let spec = TargetSpec::Hexagon(points3(points, "points")?);
         Ok(Self {
-            inner: Arc::new(HexagonTarget::new(p).py_err()?),
+            inner: spec.build()?,
+            spec,
         })
     }
 
@@ -82,6 +110,7 @@ impl PyTarget {
     fn apriltags(tags: &Bound<'_, PyDict>, family: &str) -> PyResult<Self> {
         let family = family_arg(family)?;
         let mut specs = Vec::with_capacity(tags.len());
+        let mut parts = Vec::with_capacity(tags.len());
         for (key, value) in tags.iter() {
             let id: u32 = key
                 .extract()
@@ -92,9 +121,11 @@ impl PyTarget {
             let m = mat4(&pose, "ref_from_tag")?;
             let ref_from_tag = Pose::from_matrix("ref_from_tag", &m).py_err()?;
             specs.push(TagSpec::new(id, size, ref_from_tag));
+            parts.push((id, size, ref_from_tag));
         }
         Ok(Self {
             inner: Arc::new(AprilTagTarget::new(specs, family).py_err()?),
+            spec: TargetSpec::AprilTags(parts, family),
         })
     }
 
@@ -103,8 +134,10 @@ impl PyTarget {
     #[staticmethod]
     fn chessboard(cols: &Bound<'_, PyAny>, rows: &Bound<'_, PyAny>, square: f64) -> PyResult<Self> {
         let (cols, rows) = (int_arg(cols, "cols")?, int_arg(rows, "rows")?);
+        let spec = TargetSpec::Chessboard(cols, rows, square);
         Ok(Self {
-            inner: Arc::new(ChessboardTarget::new(cols, rows, square).py_err()?),
+            inner: spec.build()?,
+            spec,
         })
     }
 
@@ -160,6 +193,11 @@ impl PyTarget {
         ))
     }
 
+    /// Pickles the arguments it was made from.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        crate::state::reduce(py, "Target", &self.spec)
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "Target.{}({} points)",
@@ -170,6 +208,15 @@ impl PyTarget {
 }
 
 impl PyTarget {
+    /// The object a pickle of `Target` holds.
+    pub fn from_state(state: &[u8]) -> PyResult<Self> {
+        let spec: TargetSpec = crate::state::decode("Target", state)?;
+        Ok(Self {
+            inner: spec.build()?,
+            spec,
+        })
+    }
+
     /// The core target.
     pub fn target(&self) -> Arc<dyn Target> {
         Arc::clone(&self.inner)
@@ -215,6 +262,24 @@ impl PyTagDetection {
     fn decision_margin(&self) -> f64 {
         self.inner.decision_margin
     }
+    /// Pickles the detection.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        crate::state::reduce(py, "TagDetection", &self.inner)
+    }
+
+    /// The detection as a JSON-ready dict: id, family, hamming, decision_margin, corners, center.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let t = &self.inner;
+        let d = PyDict::new(py);
+        d.set_item("id", t.id)?;
+        d.set_item("family", t.family.name())?;
+        d.set_item("hamming", t.hamming)?;
+        d.set_item("decision_margin", t.decision_margin)?;
+        d.set_item("corners", t.corners.iter().map(|c| vec![c.x, c.y]).collect::<Vec<_>>())?;
+        d.set_item("center", vec![t.center.x, t.center.y])?;
+        Ok(d)
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "TagDetection(id={}, family={}, hamming={}, decision_margin={:.1})",
@@ -359,4 +424,13 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(render_apriltag, m)?)?;
     m.add_function(wrap_pyfunction!(render_chessboard, m)?)?;
     Ok(())
+}
+
+impl PyTagDetection {
+    /// The object a pickle of `TagDetection` holds.
+    pub fn from_state(state: &[u8]) -> PyResult<Self> {
+        Ok(Self {
+            inner: crate::state::decode("TagDetection", state)?,
+        })
+    }
 }

@@ -267,7 +267,7 @@ def test_to_dict_is_json_ready(location):
     d = json_round_trip(fused_est)
     assert len(d["camera_estimates"]) == 3 and d["rms_px"] == fused_est.rms_px
     d = json_round_trip(chessboard_calibration())
-    assert len(d["ref_from_cameras"]) == 6 and len(d["std"]) == 7
+    assert len(d["ref_from_cameras"]) == 6 and len(d["std"]) == 9
     d = json_round_trip(plan(location))
     assert len(d["joints"]) == 1 and len(d["joints"][0]) == 5
 

@@ -23,6 +23,7 @@ use crate::error::{Error, Result};
 
 /// The tag families basepose detects.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub enum TagFamily {
     /// 36-bit codes, minimum Hamming distance 11 (587 tags): the common choice.
@@ -127,6 +128,7 @@ impl AprilTagOptions {
 
 /// One tag found in an image.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub struct TagDetection {
     /// The family it was decoded in.

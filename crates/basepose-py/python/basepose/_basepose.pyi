@@ -948,21 +948,32 @@ def plan_views(
 
 @final
 class Camera:
-    """One camera: pixel grid with principal point, f, S and distortion."""
+    """One camera: pixel grid with principal point, f, S and distortion (from ``load_camera``).
+    Pickles; ``to_dict()`` is JSON-ready."""
 
     @property
-    def sensor(self) -> Sensor: ...
+    def sensor(self) -> Sensor:
+        """The pixel grid: size, pitch, and the principal point as its centre (cx, cy)."""
     @property
-    def K(self) -> _FloatArray: ...
+    def K(self) -> _FloatArray:
+        """The pinhole matrix K (3x3) in pixels."""
     @property
-    def distortion(self) -> _FloatArray: ...
+    def distortion(self) -> _FloatArray:
+        """The distortion (k1, k2, p1, p2, k3), OpenCV order."""
     @property
-    def focal_mm(self) -> float: ...
+    def focal_mm(self) -> float:
+        """The focal length f in mm (fy times the pixel pitch)."""
     @property
-    def scale(self) -> float: ...
+    def scale(self) -> float:
+        """The scale factor S (fx / fy)."""
     @property
-    def name(self) -> Optional[str]: ...
-    def save(self, path: Union[str, os.PathLike[str]], format: Literal["ros", "opencv"] = "ros") -> None: ...
+    def name(self) -> Optional[str]:
+        """The camera's name (ROS's camera_name), if the file has one."""
+    def save(self, path: Union[str, os.PathLike[str]], format: Literal["ros", "opencv"] = "ros") -> None:
+        """Writes the camera as a ROS camera_info YAML ("ros") or an OpenCV FileStorage file
+        ("opencv"; YAML, or XML for a .xml path)."""
+    def to_dict(self) -> Dict[str, Any]:
+        """name, sensor, K, distortion, focal_mm, scale as plain lists and numbers."""
 
 def load_camera(
     path: Union[str, os.PathLike[str]],
@@ -1109,36 +1120,58 @@ def _unpickle(class_name: str, state: bytes) -> object:
 
 @final
 class Target:
+    """A known object: its model points and a detector returning what it saw, matched in
+    model order. Made by ``Target.hexagon``, ``Target.apriltags`` or ``Target.chessboard``;
+    pickles (by the arguments it was made from)."""
+
     @staticmethod
-    def hexagon(points: _ArrayLike) -> "Target": ...
+    def hexagon(points: _ArrayLike) -> "Target":
+        """The paper's hexagon head: six vertices (6, 3) in cyclic order."""
     @staticmethod
-    def apriltags(tags: Dict[int, Tuple[float, _ArrayLike]], family: str = "tag36h11") -> "Target": ...
+    def apriltags(tags: Dict[int, Tuple[float, _ArrayLike]], family: str = "tag36h11") -> "Target":
+        """One AprilTag or a bundle: ``tags`` maps each id to (size, ref_from_tag 4x4)."""
     @staticmethod
-    def chessboard(cols: int, rows: int, square: float) -> "Target": ...
+    def chessboard(cols: int, rows: int, square: float) -> "Target":
+        """A chessboard of cols x rows inner corners (OpenCV's order) and squares of side ``square``."""
     @property
-    def kind(self) -> str: ...
+    def kind(self) -> str:
+        """"hexagon", "apriltags" or "chessboard"."""
     @property
-    def object_points(self) -> _FloatArray: ...
+    def object_points(self) -> _FloatArray:
+        """The model points (N, 3) in the target's frame {R}."""
     @property
-    def is_planar(self) -> bool: ...
+    def is_planar(self) -> bool:
+        """True when every model point lies in one plane."""
     def detect(
         self, image: npt.NDArray[np.uint8], sensor: Optional[Sensor] = None
-    ) -> Tuple[_FloatArray, _FloatArray]: ...
+    ) -> Tuple[_FloatArray, _FloatArray]:
+        """(object_points (N, 3), pixels (N, 2)) of what the image shows, in model order;
+        NotFoundError when the target is not there."""
 
 @final
 class TagDetection:
+    """One AprilTag found by ``detect_apriltags``. Pickles; ``to_dict()`` is JSON-ready."""
+
     @property
-    def id(self) -> int: ...
+    def id(self) -> int:
+        """The tag id."""
     @property
-    def family(self) -> str: ...
+    def family(self) -> str:
+        """The family name."""
     @property
-    def corners(self) -> _FloatArray: ...
+    def corners(self) -> _FloatArray:
+        """The four outer corners (4, 2), pixel centres at integers, in the C library's order."""
     @property
-    def center(self) -> Tuple[float, float]: ...
+    def center(self) -> Tuple[float, float]:
+        """The centre (x, y) in pixels."""
     @property
-    def hamming(self) -> int: ...
+    def hamming(self) -> int:
+        """Bit errors corrected while decoding."""
     @property
-    def decision_margin(self) -> float: ...
+    def decision_margin(self) -> float:
+        """The decoding confidence (grey levels); low values are likely false positives."""
+    def to_dict(self) -> Dict[str, Any]:
+        """id, family, hamming, decision_margin, corners, center as plain lists and numbers."""
 
 def detect_apriltags(
     image: npt.NDArray[np.uint8],
