@@ -110,7 +110,27 @@ pub fn intrinsics(
     let points = cfg.points();
     let pixel_views =
         parse_views(&read_json(views, "views")?).map_err(|m| Fail::usage(format!("views {}: {m}", views.display())))?;
-    let mode = match distortion {
+    let mode = distortion_mode(distortion)?;
+    let vs: Vec<CalibrationView> = pixel_views
+        .into_iter()
+        .map(|px| CalibrationView::new(points.clone(), px))
+        .collect();
+    let opts = CalibrateOptions::default()
+        .with_distortion(mode)
+        .with_sigma_px(sigma_px)
+        .with_fix_principal_point(fix_principal_point);
+    let c = calibrate_intrinsics(&vs, &sensor, &opts).processing(format!(
+        "calibrating from {} with {}",
+        views.display(),
+        config.display()
+    ))?;
+    report(&c, None, &[], format);
+    Ok(())
+}
+
+/// `--distortion`: none, radial (k1, k2), radial+tangential, full (+ k3).
+pub fn distortion_mode(distortion: &str) -> Result<DistortionMode, Fail> {
+    Ok(match distortion {
         "none" => DistortionMode::None,
         "radial" => DistortionMode::Estimate {
             k1k2: true,
@@ -132,20 +152,17 @@ pub fn intrinsics(
                 "--distortion {other:?} is not one of none, radial, radial+tangential, full"
             )))
         }
-    };
-    let vs: Vec<CalibrationView> = pixel_views
-        .into_iter()
-        .map(|px| CalibrationView::new(points.clone(), px))
-        .collect();
-    let opts = CalibrateOptions::default()
-        .with_distortion(mode)
-        .with_sigma_px(sigma_px)
-        .with_fix_principal_point(fix_principal_point);
-    let c = calibrate_intrinsics(&vs, &sensor, &opts).processing(format!(
-        "calibrating from {} with {}",
-        views.display(),
-        config.display()
-    ))?;
+    })
+}
+
+/// Prints a calibration: `view_names` name the views (per-view RMS by name), `rejected`
+/// the images left out and why.
+pub fn report(
+    c: &basepose_core::calibrate::IntrinsicsCalibration,
+    view_names: Option<&[String]>,
+    rejected: &[(String, String)],
+    format: Format,
+) {
     let std = c.std();
     let k_std = c.k_std();
     let k = c.k_matrix();
@@ -153,6 +170,11 @@ pub fn intrinsics(
     match format {
         Format::Json => {
             let doc = json!({
+                "views": view_names,
+                "rejected": rejected
+                    .iter()
+                    .map(|(name, why)| json!({"image": name, "reason": why}))
+                    .collect::<Vec<_>>(),
                 "focal_mm": c.focal_mm(),
                 "scale": c.scale(),
                 "distortion": c.intrinsics.distortion.to_opencv().to_vec(),
@@ -198,17 +220,27 @@ pub fn intrinsics(
                 "distortion  k1 {:.4e} k2 {:.4e} p1 {:.4e} p2 {:.4e} k3 {:.4e}",
                 d.k1, d.k2, d.p1, d.p2, d.k3
             );
-            println!(
-                "rms_px      {:.4} over all points; per view {:?}",
-                c.rms_px_all,
-                c.rms_px.iter().map(|r| format!("{r:.3}")).collect::<Vec<_>>()
-            );
+            match view_names {
+                Some(names) => {
+                    println!("rms_px      {:.4} over all points; per view:", c.rms_px_all);
+                    for (name, r) in names.iter().zip(&c.rms_px) {
+                        println!("            {r:.3}  {name}");
+                    }
+                }
+                None => println!(
+                    "rms_px      {:.4} over all points; per view {:?}",
+                    c.rms_px_all,
+                    c.rms_px.iter().map(|r| format!("{r:.3}")).collect::<Vec<_>>()
+                ),
+            }
+            for (name, why) in rejected {
+                println!("rejected    {name}: {why}");
+            }
             if let Some(w) = c.warning() {
                 println!("warning     {w}");
             }
         }
     }
-    Ok(())
 }
 
 /// `basepose calibrate hand-eye`.

@@ -3,6 +3,7 @@
 
 mod batch;
 mod calibrate;
+mod calibrate_images;
 mod commands;
 mod config;
 mod demo;
@@ -17,6 +18,7 @@ mod sweep;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use basepose_config::camera_file::CameraFileFormat;
 use clap::{Parser, Subcommand};
 
 use crate::fail::Fail;
@@ -218,13 +220,32 @@ enum Command {
 enum CalibrateCommand {
     /// One f, S, principal point (and distortion) shared by several images of the
     /// config's target, with a pose per image.
+    ///
+    /// Either from pixel files (`--config` and `--views`) or straight from photos of a
+    /// chessboard (`--images` and `--board`).
     Intrinsics {
-        /// Config file with [camera] and [target].
-        #[arg(long)]
-        config: PathBuf,
+        /// Config file with [camera] and [target] (with --views).
+        #[arg(long, required_unless_present = "images")]
+        config: Option<PathBuf>,
         /// JSON `{"views": [[[x, y], ...], ...]}`: per image, the pixels of target.points in order.
+        #[arg(long, required_unless_present = "images", conflicts_with = "images")]
+        views: Option<PathBuf>,
+        /// Photos of a board: a directory, a file pattern with * or ? ('DIR/left*.jpg'), or one file.
+        #[arg(long, requires = "board")]
+        images: Option<String>,
+        /// The board in the photos: chessboard:COLSxROWS:SIDE, inner corners and the square's
+        /// side with its unit (chessboard:9x6:25mm).
         #[arg(long)]
-        views: PathBuf,
+        board: Option<String>,
+        /// Pixel pitch in mm, which photos do not carry (with --images; 1 makes focal_mm fy in px).
+        #[arg(long, default_value_t = 1.0)]
+        pixel_pitch_mm: f64,
+        /// Write the calibration as a camera file (with --images).
+        #[arg(short = 'o', long, requires = "images")]
+        output: Option<PathBuf>,
+        /// Camera file format for -o: ros (camera_info YAML), opencv (FileStorage YAML) or opencv-xml.
+        #[arg(long, default_value = "ros")]
+        camera_format: String,
         /// Distortion to estimate: none, radial (k1, k2), radial+tangential, full (+ k3).
         #[arg(long, default_value = "none")]
         distortion: String,
@@ -318,11 +339,47 @@ fn run(cli: Cli) -> Result<(), Fail> {
             CalibrateCommand::Intrinsics {
                 config,
                 views,
+                images,
+                board,
+                pixel_pitch_mm,
+                output,
+                camera_format,
                 distortion,
                 sigma_px,
                 fix_principal_point,
                 format,
-            } => calibrate::intrinsics(&config, &views, &distortion, sigma_px, fix_principal_point, format),
+            } => match (images, config, views) {
+                (Some(images), _, _) => {
+                    let board = board.ok_or_else(|| Fail::usage("--images needs --board"))?;
+                    let camera_format = match camera_format.as_str() {
+                        "ros" => CameraFileFormat::Ros,
+                        "opencv" => CameraFileFormat::OpenCvYaml,
+                        "opencv-xml" => CameraFileFormat::OpenCvXml,
+                        other => {
+                            return Err(Fail::usage(format!(
+                                "--camera-format {other:?} is not one of ros, opencv, opencv-xml"
+                            )))
+                        }
+                    };
+                    calibrate_images::run(&calibrate_images::ImageCalibration {
+                        images: &images,
+                        board: calibrate_images::parse_board(&board)?,
+                        mode: calibrate::distortion_mode(&distortion)?,
+                        sigma_px,
+                        fix_principal_point,
+                        pixel_pitch_mm,
+                        output: output.as_deref(),
+                        camera_format,
+                        format,
+                    })
+                }
+                (None, Some(config), Some(views)) => {
+                    calibrate::intrinsics(&config, &views, &distortion, sigma_px, fix_principal_point, format)
+                }
+                _ => Err(Fail::usage(
+                    "calibrate intrinsics needs --config and --views, or --images and --board",
+                )),
+            },
             CalibrateCommand::HandEye { poses, method, format } => calibrate::hand_eye(&poses, &method, format),
         },
         Command::Fk {

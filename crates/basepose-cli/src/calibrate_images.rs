@@ -1,0 +1,300 @@
+//! `basepose calibrate intrinsics --images PATTERN --board chessboard:COLSxROWS:SIDE`:
+//! calibration straight from photos of a chessboard. Each image is decoded and its inner
+//! corners found (in parallel, with a progress bar); an image whose board is not found, or
+//! whose size differs from the first one's, is rejected and named; the rest are
+//! calibrated together and the result can be written as a camera file.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+use basepose_config::camera::Camera;
+use basepose_config::camera_file::CameraFileFormat;
+use basepose_core::calibrate::{calibrate_intrinsics, CalibrateOptions, CalibrationView};
+use basepose_core::image::chessboard::{detect_chessboard, ChessboardOptions};
+use basepose_core::image::gray::read_image;
+use basepose_core::refine::DistortionMode;
+use basepose_core::{ChessboardTarget, Sensor, Target};
+use indicatif::{ProgressBar, ProgressStyle};
+use nalgebra::Vector2;
+use rayon::prelude::*;
+
+use crate::fail::{Fail, FailExt};
+use crate::output::Format;
+
+/// A chessboard named on the command line: inner corners and the square's side in metres.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoardSpec {
+    /// Inner corners per row.
+    pub cols: usize,
+    /// Inner corners per column.
+    pub rows: usize,
+    /// Side of a square in metres.
+    pub square_m: f64,
+}
+
+/// Parses `chessboard:9x6:25mm` (units mm, cm or m; a bare number is metres).
+pub fn parse_board(spec: &str) -> Result<BoardSpec, Fail> {
+    let bad = |why: &str| {
+        Fail::usage(format!(
+            "--board {spec:?}: {why} (expected chessboard:COLSxROWS:SIDE, e.g. chessboard:9x6:25mm)"
+        ))
+    };
+    let parts: Vec<&str> = spec.split(':').collect();
+    let [kind, size, side] = parts.as_slice() else {
+        return Err(bad("three fields separated by ':'"));
+    };
+    if *kind != "chessboard" {
+        return Err(bad(&format!("board kind {kind:?} is not known (only chessboard)")));
+    }
+    let (c, r) = size
+        .split_once(['x', 'X'])
+        .ok_or_else(|| bad("size is not COLSxROWS"))?;
+    let cols: usize = c.trim().parse().map_err(|_| bad("COLS is not a whole number"))?;
+    let rows: usize = r.trim().parse().map_err(|_| bad("ROWS is not a whole number"))?;
+    let (number, unit) = match side.find(|ch: char| ch.is_ascii_alphabetic()) {
+        Some(i) => side.split_at(i),
+        None => (*side, "m"),
+    };
+    let factor = match unit {
+        "mm" => 1e-3,
+        "cm" => 1e-2,
+        "m" => 1.0,
+        other => return Err(bad(&format!("unit {other:?} is not mm, cm or m"))),
+    };
+    let value: f64 = number.trim().parse().map_err(|_| bad("SIDE is not a number"))?;
+    if !(value.is_finite() && value > 0.0) {
+        return Err(bad("SIDE must be a positive number"));
+    }
+    if cols < 2 || rows < 2 {
+        return Err(bad("a board needs at least 2x2 inner corners"));
+    }
+    Ok(BoardSpec {
+        cols,
+        rows,
+        square_m: value * factor,
+    })
+}
+
+/// `*` and `?` wildcards over a whole file name.
+fn wildcard(pattern: &[u8], name: &[u8]) -> bool {
+    match (pattern.first(), name.first()) {
+        (None, None) => true,
+        (Some(b'*'), _) => wildcard(&pattern[1..], name) || (!name.is_empty() && wildcard(pattern, &name[1..])),
+        (Some(b'?'), Some(_)) => wildcard(&pattern[1..], &name[1..]),
+        (Some(p), Some(n)) if p == n => wildcard(&pattern[1..], &name[1..]),
+        _ => false,
+    }
+}
+
+/// The image files of `pattern`: a directory (its .png/.jpg/.jpeg/.pgm/.bmp/.tif files), a
+/// file name pattern with `*`/`?` in its last component, or one file; sorted by name.
+pub fn expand_images(pattern: &str) -> Result<Vec<PathBuf>, Fail> {
+    let path = Path::new(pattern);
+    let is_image = |p: &Path| {
+        p.extension().and_then(|e| e.to_str()).is_some_and(|e| {
+            matches!(
+                e.to_ascii_lowercase().as_str(),
+                "png" | "jpg" | "jpeg" | "pgm" | "pnm" | "bmp" | "tif" | "tiff"
+            )
+        })
+    };
+    let (dir, name_pattern): (PathBuf, Option<String>) = if path.is_dir() {
+        (path.to_path_buf(), None)
+    } else if path
+        .file_name()
+        .is_some_and(|n| n.to_string_lossy().contains(['*', '?']))
+    {
+        let dir = path
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        (
+            dir.to_path_buf(),
+            path.file_name().map(|n| n.to_string_lossy().into_owned()),
+        )
+    } else if path.is_file() {
+        return Ok(vec![path.to_path_buf()]);
+    } else {
+        return Err(Fail::usage(format!("--images {pattern:?}: no such file or directory")));
+    };
+    let entries = std::fs::read_dir(&dir).usage(format!(
+        "--images {pattern:?}: cannot read the directory {}",
+        dir.display()
+    ))?;
+    let mut files: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_file())
+        .filter(|p| match &name_pattern {
+            Some(np) => p
+                .file_name()
+                .is_some_and(|n| wildcard(np.as_bytes(), n.to_string_lossy().as_bytes())),
+            None => is_image(p),
+        })
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        return Err(Fail::usage(format!("--images {pattern:?}: no image files match")));
+    }
+    Ok(files)
+}
+
+/// What the corner search made of one image.
+struct Found {
+    path: PathBuf,
+    result: Result<(u32, u32, Vec<Vector2<f64>>), String>,
+}
+
+/// The options of a calibration from images, as given on the command line.
+pub struct ImageCalibration<'a> {
+    /// The image pattern (`--images`).
+    pub images: &'a str,
+    /// The board (`--board`).
+    pub board: BoardSpec,
+    /// The distortion to estimate.
+    pub mode: DistortionMode,
+    /// `--sigma-px`.
+    pub sigma_px: Option<f64>,
+    /// `--fix-principal-point`.
+    pub fix_principal_point: bool,
+    /// `--pixel-pitch-mm` (the photos do not carry it).
+    pub pixel_pitch_mm: f64,
+    /// `-o`: the camera file to write.
+    pub output: Option<&'a Path>,
+    /// `--camera-format`.
+    pub camera_format: CameraFileFormat,
+    /// Output format of the report.
+    pub format: Format,
+}
+
+/// `basepose calibrate intrinsics --images … --board …`.
+pub fn run(a: &ImageCalibration<'_>) -> Result<(), Fail> {
+    if !(a.pixel_pitch_mm.is_finite() && a.pixel_pitch_mm > 0.0) {
+        return Err(Fail::usage(format!(
+            "--pixel-pitch-mm {}: must be a positive number of mm",
+            a.pixel_pitch_mm
+        )));
+    }
+    let files = expand_images(a.images)?;
+    if let Some(out) = a.output {
+        crate::output::ensure_parent(out, "-o")?;
+    }
+    let target = ChessboardTarget::new(a.board.cols, a.board.rows, a.board.square_m).usage("--board")?;
+    let bar = if std::io::stderr().is_terminal() {
+        let b = ProgressBar::new(files.len() as u64);
+        if let Ok(style) = ProgressStyle::with_template("{bar:40} {pos}/{len} images, {elapsed} (eta {eta})") {
+            b.set_style(style);
+        }
+        b
+    } else {
+        ProgressBar::hidden()
+    };
+    let options = ChessboardOptions::default();
+    let found: Vec<Found> = files
+        .par_iter()
+        .map(|path| {
+            let result = read_image(path).map_err(|e| e.to_string()).and_then(|img| {
+                detect_chessboard(&img, a.board.cols, a.board.rows, &options)
+                    .map(|px| (img.width, img.height, px))
+                    .map_err(|e| format!("board not found ({e})"))
+            });
+            bar.inc(1);
+            Found {
+                path: path.clone(),
+                result,
+            }
+        })
+        .collect();
+    bar.finish_and_clear();
+
+    let first_size = found
+        .iter()
+        .find_map(|f| f.result.as_ref().ok().map(|(w, h, _)| (*w, *h)));
+    let Some((width, height)) = first_size else {
+        let why: Vec<String> = found
+            .iter()
+            .filter_map(|f| f.result.as_ref().err().map(|e| format!("{}: {e}", f.path.display())))
+            .collect();
+        return Err(Fail::processing(format!(
+            "--images {:?}: no image shows a {}x{} board: {}",
+            a.images,
+            a.board.cols,
+            a.board.rows,
+            why.join("; ")
+        )));
+    };
+    let mut used: Vec<(String, Vec<Vector2<f64>>)> = Vec::new();
+    let mut rejected: Vec<(String, String)> = Vec::new();
+    for f in found {
+        let name = f.path.display().to_string();
+        match f.result {
+            Ok((w, h, px)) if (w, h) == (width, height) => used.push((name, px)),
+            Ok((w, h, _)) => rejected.push((name, format!("{w}x{h} px, not {width}x{height} as the first image"))),
+            Err(e) => rejected.push((name, e)),
+        }
+    }
+    let sensor = Sensor::new(width, height, a.pixel_pitch_mm, a.pixel_pitch_mm).usage("the image size")?;
+    let points = target.object_points().to_vec();
+    let views: Vec<CalibrationView> = used
+        .iter()
+        .map(|(_, px)| CalibrationView::new(points.clone(), px.clone()))
+        .collect();
+    let opts = CalibrateOptions::default()
+        .with_distortion(a.mode)
+        .with_sigma_px(a.sigma_px)
+        .with_fix_principal_point(a.fix_principal_point);
+    let c = calibrate_intrinsics(&views, &sensor, &opts).processing(format!(
+        "calibrating from {} images of --images {:?}",
+        views.len(),
+        a.images
+    ))?;
+    let names: Vec<String> = used.into_iter().map(|(n, _)| n).collect();
+    crate::calibrate::report(&c, Some(&names), &rejected, a.format);
+    if let Some(out) = a.output {
+        let camera = Camera {
+            sensor: c.sensor,
+            intrinsics: c.intrinsics,
+            name: None,
+        };
+        camera
+            .save(out, a.camera_format)
+            .processing(format!("cannot write the camera file -o {}", out.display()))?;
+        if a.format == Format::Human {
+            println!("camera file {} ({})", out.display(), a.camera_format);
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn boards_parse_with_units_and_bad_ones_name_the_field() {
+        let b = parse_board("chessboard:9x6:25mm").unwrap();
+        assert_eq!((b.cols, b.rows), (9, 6));
+        assert!((b.square_m - 0.025).abs() < 1e-15);
+        assert!((parse_board("chessboard:7X5:2.5cm").unwrap().square_m - 0.025).abs() < 1e-15);
+        assert!((parse_board("chessboard:7x5:0.03").unwrap().square_m - 0.03).abs() < 1e-15);
+        for bad in [
+            "charuco:9x6:25mm",
+            "chessboard:9:25mm",
+            "chessboard:9x6:25in",
+            "chessboard:9x6:-1mm",
+            "chessboard:1x6:25mm",
+            "9x6",
+        ] {
+            let e = parse_board(bad).unwrap_err();
+            assert!(e.message.contains("--board"), "{bad}: {}", e.message);
+        }
+    }
+
+    #[test]
+    fn wildcards_match_whole_names() {
+        assert!(wildcard(b"left*.jpg", b"left01.jpg"));
+        assert!(wildcard(b"left??.jpg", b"left01.jpg"));
+        assert!(!wildcard(b"left*.jpg", b"right01.jpg"));
+        assert!(!wildcard(b"left*.jpg", b"left01.jpg.bak"));
+        assert!(wildcard(b"*", b"x"));
+    }
+}
