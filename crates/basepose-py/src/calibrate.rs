@@ -20,7 +20,7 @@ use crate::refine::PyDistortionModel;
 #[pyclass(name = "IntrinsicsCalibration", module = "basepose", frozen, eq)]
 #[derive(Debug, PartialEq)]
 pub struct PyIntrinsicsCalibration {
-    inner: IntrinsicsCalibration,
+    pub(crate) inner: IntrinsicsCalibration,
 }
 
 #[pymethods]
@@ -214,7 +214,7 @@ impl PyIntrinsicsCalibration {
 
 /// The distortion argument: None, coefficients (held fixed), or a `DistortionModel` (or
 /// its name) naming the coefficients to estimate.
-fn distortion_mode(obj: Option<&Bound<'_, PyAny>>) -> PyResult<DistortionMode> {
+pub(crate) fn distortion_mode(obj: Option<&Bound<'_, PyAny>>) -> PyResult<DistortionMode> {
     let Some(o) = obj.filter(|o| !o.is_none()) else {
         return Ok(DistortionMode::None);
     };

@@ -16,6 +16,7 @@
 )]
 
 mod calibrate;
+mod calibrate_images;
 mod camera;
 mod camera_file;
 mod choice;
@@ -45,6 +46,7 @@ fn _basepose(m: &Bound<'_, PyModule>) -> PyResult<()> {
     camera::register(m)?;
     camera_file::register(m)?;
     calibrate::register(m)?;
+    m.add_function(wrap_pyfunction!(calibrate_images::calibrate_intrinsics_from_images, m)?)?;
     lines::register(m)?;
     locate::register(m)?;
     fuse::register(m)?;

@@ -173,6 +173,11 @@ CALLS = {
         {"sigma_px": 0.25, "fix_principal_point": True},
     ),
     "load_camera": (bp.load_camera, (LEFT_YML,), {"pixel_pitch_mm": 0.006}),
+    "calibrate_intrinsics_from_images": (
+        bp.calibrate_intrinsics_from_images,
+        ([BOARD_IMAGE, BOARD_IMAGE, BOARD_IMAGE], bp.Target.chessboard(9, 6, 25.0)),
+        {"fix_principal_point": True},
+    ),
     "Camera.save": (save_in_scratch, ("camera.yml",), {"format": "opencv"}),
     "Camera.to_dict": (CAMERA.to_dict, (), {}),
     "Target.hexagon": (bp.Target.hexagon, (BOLT_CM,), {}),

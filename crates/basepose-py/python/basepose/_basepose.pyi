@@ -1114,6 +1114,22 @@ def calibrate_hand_eye(
 ) -> _HandEyeOutput:
     """The same under the older names, with the diagnostics."""
 
+def calibrate_intrinsics_from_images(
+    images: Sequence[_ImageArg],
+    target: "Target",
+    sensor: Optional[Sensor] = None,
+    *,
+    distortion: Union[None, _DistortionModelArg, _ArrayLike] = None,
+    sigma_px: Optional[float] = None,
+    fix_principal_point: bool = False,
+    pixel_pitch_mm: float = 1.0,
+) -> Tuple[IntrinsicsCalibration, List[int], Dict[int, str]]:
+    """Calibration straight from images ((H, W) uint8 arrays or file paths) of ``target``
+    (e.g. ``Target.chessboard(9, 6, 0.025)``), detected in parallel: returns (calibration,
+    indices of the images used, {index: reason} of those left out). ``sensor`` defaults to
+    the first image's size with ``pixel_pitch_mm``. NotFoundError naming every image when
+    none shows the target."""
+
 def _unpickle(class_name: str, state: bytes) -> object:
     """Rebuilds a pickled basepose object (what the classes' ``__reduce__`` names; not for direct use)."""
 
