@@ -2,7 +2,8 @@
 //! calibration straight from photos of a chessboard. Each image is decoded and its inner
 //! corners found (in parallel, with a progress bar); an image whose board is not found, or
 //! whose size differs from the first one's, is rejected and named; the rest are
-//! calibrated together and the result can be written as a camera file.
+//! calibrated together; the result can be written as a camera file and the corners'
+//! coverage of the image, with their residuals, as a PNG.
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -162,6 +163,8 @@ pub struct ImageCalibration<'a> {
     pub output: Option<&'a Path>,
     /// `--camera-format`.
     pub camera_format: CameraFileFormat,
+    /// `--coverage`: the coverage plot to write.
+    pub coverage: Option<&'a Path>,
     /// Output format of the report.
     pub format: Format,
 }
@@ -177,6 +180,9 @@ pub fn run(a: &ImageCalibration<'_>) -> Result<(), Fail> {
     let files = expand_images(a.images)?;
     if let Some(out) = a.output {
         crate::output::ensure_parent(out, "-o")?;
+    }
+    if let Some(plot) = a.coverage {
+        crate::output::ensure_parent(plot, "--coverage")?;
     }
     let target = ChessboardTarget::new(a.board.cols, a.board.rows, a.board.square_m).usage("--board")?;
     let bar = if std::io::stderr().is_terminal() {
@@ -247,8 +253,16 @@ pub fn run(a: &ImageCalibration<'_>) -> Result<(), Fail> {
         views.len(),
         a.images
     ))?;
-    let names: Vec<String> = used.into_iter().map(|(n, _)| n).collect();
+    let names: Vec<String> = used.iter().map(|(n, _)| n.clone()).collect();
     crate::calibrate::report(&c, Some(&names), &rejected, a.format);
+    if let Some(plot) = a.coverage {
+        let object: Vec<_> = views.iter().map(|v| v.object_points.clone()).collect();
+        let pixels: Vec<_> = used.into_iter().map(|(_, px)| px).collect();
+        crate::coverage::write(plot, &c, &object, &pixels)?;
+        if a.format == Format::Human {
+            println!("coverage    {}", plot.display());
+        }
+    }
     if let Some(out) = a.output {
         let camera = Camera {
             sensor: c.sensor,

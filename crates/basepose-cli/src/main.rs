@@ -6,6 +6,7 @@ mod calibrate;
 mod calibrate_images;
 mod commands;
 mod config;
+mod coverage;
 mod demo;
 mod draw;
 mod fail;
@@ -243,6 +244,9 @@ enum CalibrateCommand {
         /// Write the calibration as a camera file (with --images).
         #[arg(short = 'o', long, requires = "images")]
         output: Option<PathBuf>,
+        /// Write the coverage plot (PNG): the corners of every view, residual arrows magnified (with --images).
+        #[arg(long, requires = "images")]
+        coverage: Option<PathBuf>,
         /// Camera file format for -o: ros (camera_info YAML), opencv (FileStorage YAML) or opencv-xml.
         #[arg(long, default_value = "ros")]
         camera_format: String,
@@ -343,6 +347,7 @@ fn run(cli: Cli) -> Result<(), Fail> {
                 board,
                 pixel_pitch_mm,
                 output,
+                coverage,
                 camera_format,
                 distortion,
                 sigma_px,
@@ -370,6 +375,7 @@ fn run(cli: Cli) -> Result<(), Fail> {
                         pixel_pitch_mm,
                         output: output.as_deref(),
                         camera_format,
+                        coverage: coverage.as_deref(),
                         format,
                     })
                 }

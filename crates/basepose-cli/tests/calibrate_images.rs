@@ -42,6 +42,7 @@ fn left_camera_from_photos_matches_opencv_and_writes_a_camera_file() {
     )
     .unwrap();
     let camera_file = dir.join("out/left.yaml");
+    let coverage = dir.join("plots/coverage.png");
     let pattern = format!("{}/left*.jpg", dir.display());
     let out = basepose(&[
         "calibrate",
@@ -54,6 +55,8 @@ fn left_camera_from_photos_matches_opencv_and_writes_a_camera_file() {
         "full",
         "-o",
         camera_file.to_str().unwrap(),
+        "--coverage",
+        coverage.to_str().unwrap(),
         "--format",
         "json",
     ]);
@@ -80,6 +83,9 @@ fn left_camera_from_photos_matches_opencv_and_writes_a_camera_file() {
     let (file, _) = basepose_config::camera_file::parse_camera_file(&text, "left.yaml").unwrap();
     assert!((file.k[0][0] - k[0][0].as_f64().unwrap()).abs() < 1e-9);
     assert_eq!(file.image_size("left.yaml").unwrap(), (640, 480));
+    // The coverage plot is a PNG (its folder created).
+    let png = std::fs::read(&coverage).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
     std::fs::remove_dir_all(&dir).ok();
 }
 
