@@ -3,25 +3,13 @@
 //! rejected by name, the camera file it writes loads back, and bad arguments name themselves.
 #![allow(clippy::expect_used, clippy::unwrap_used, clippy::panic)]
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::PathBuf;
 
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn basepose(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_basepose"))
-        .args(args)
-        .current_dir(root())
-        .output()
-        .expect("run basepose")
-}
+mod common;
+use common::{basepose, root, scratch_dir};
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("basepose-calib-images-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    scratch_dir("calib-images", name)
 }
 
 #[test]

@@ -5,24 +5,13 @@
 #![allow(clippy::expect_used, clippy::unwrap_used, clippy::panic)]
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn basepose(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_basepose"))
-        .args(args)
-        .current_dir(root())
-        .output()
-        .expect("run basepose")
-}
+mod common;
+use common::{basepose, root, scratch_dir, text};
 
 fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("basepose-checks-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).expect("dir");
-    d
+    scratch_dir("checks", name)
 }
 
 fn example() -> String {
@@ -52,10 +41,6 @@ fn locate(cfg: &Path, img: &Path, extra: &[&str]) -> Output {
     ];
     args.extend_from_slice(extra);
     basepose(&args)
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
 }
 
 #[test]

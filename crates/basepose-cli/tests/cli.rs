@@ -5,17 +5,8 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn basepose(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_basepose"))
-        .args(args)
-        .current_dir(root())
-        .output()
-        .expect("run basepose")
-}
+mod common;
+use common::{basepose, root, scratch_dir};
 
 fn tmp(name: &str, text: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("basepose-cli-test-{}", std::process::id()));
@@ -152,9 +143,7 @@ fn json_of(out: &Output) -> serde_json::Value {
 }
 
 fn out_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("basepose-cli-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).expect("dir");
-    d
+    scratch_dir("cli", name)
 }
 
 #[test]

@@ -3,34 +3,13 @@
 //! CSV numbers, NEES median and coverage, uncertainties that show their digits.
 #![allow(clippy::expect_used, clippy::unwrap_used, clippy::panic)]
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::PathBuf;
 
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn basepose_in(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_basepose"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run basepose")
-}
-
-fn basepose(args: &[&str]) -> Output {
-    basepose_in(&root(), args)
-}
+mod common;
+use common::{basepose, basepose_in, scratch_dir, text};
 
 fn fresh_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("basepose-frictions-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("dir");
-    d
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
+    scratch_dir("frictions", name)
 }
 
 #[test]
